@@ -1,0 +1,1 @@
+"""The CoRE-VLA policy (torch only; no MuJoCo, zenoh or rerun)."""

@@ -1,0 +1,1 @@
+"""Hardware abstraction for the robots the stack supports."""

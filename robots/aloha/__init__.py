@@ -1,0 +1,1 @@
+"""The ALOHA: its description, the hardware interface and its backends."""

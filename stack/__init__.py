@@ -1,0 +1,1 @@
+"""Orchestration of the CoRE-VLA control stack: CLI, config, run loop, executor, recorder."""

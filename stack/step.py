@@ -1,0 +1,59 @@
+"""What one control step produced: the run loop hands this to its subscribers (recorder, summary)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from robots.aloha.interface import Observation
+
+
+@dataclass
+class SafetyEvent:
+    t: float  # robot clock (s)
+    kind: str  # DESIGN.md section 10: z_mod_off, z_mod_on, rgb_stale, safe_hold, guard_clamp, ...
+    detail: str = ""
+
+
+@dataclass
+class ChunkEvent:
+    """A new chunk the policy produced at this step."""
+
+    actions: np.ndarray  # float32[H+1, 14], absolute joint targets for steps t_obs ... t_obs+H
+    obs_step: int  # the control step whose observation it was computed from
+    usable_step: int  # the first step at which the executor may use it
+    latency_s: float  # inference latency (simulated or measured)
+    routing: list[dict[str, Any]] = field(default_factory=list)  # DESIGN.md section 8
+
+
+@dataclass
+class StepRecord:
+    step: int
+    t: float  # sim time in the twin, wall time on hardware (s)
+    obs: Observation
+    q_measured: np.ndarray  # [14]
+    q_policy: np.ndarray  # [14] the blended chunk's target for this step
+    q_limited: np.ndarray  # [14] after the mink limits filter
+    q_command: np.ndarray  # [14] after ruckig and the guard: what was sent
+    z_mod: int
+    chunk: ChunkEvent | None = None
+    health: dict[str, dict[str, Any]] = field(default_factory=dict)  # sensor -> {state, score}
+    events: list[SafetyEvent] = field(default_factory=list)
+    ground_truth: dict[str, np.ndarray] = field(default_factory=dict)  # twin only
+    subgoals: dict[str, bool] = field(default_factory=dict)
+    policy_input: dict[str, Any] | None = None  # what the policy saw (resized images), if called
+
+
+class StepSubscriber:
+    """Anything the run loop hands each step to."""
+
+    def start(self, meta: dict[str, Any]) -> None:  # episode metadata: config, seed, policy, ...
+        pass
+
+    def on_step(self, rec: StepRecord) -> None:
+        pass
+
+    def finish(self, summary: dict[str, Any]) -> None:
+        pass
