@@ -1,0 +1,1 @@
+"""`stack bench ...`: measured performance figures, one module per subject."""
