@@ -39,7 +39,9 @@ def load_yaml(path: Path) -> dict[str, Any]:
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise UserError(f"config file {path} must hold a mapping of keys, not {type(data).__name__}")
+        raise UserError(
+            f"config file {path} must hold a mapping of keys, not {type(data).__name__}"
+        )
     return data
 
 
@@ -51,7 +53,9 @@ def named_config(kind: str, name: str) -> Path:
     path = configs_dir() / kind / f"{name}.yaml"
     if not path.exists():
         choices = ", ".join(available(kind)) or "none"
-        raise UserError(f"unknown {kind[:-1] if kind.endswith('s') else kind} '{name}': choose one of {choices}")
+        raise UserError(
+            f"unknown {kind[:-1] if kind.endswith('s') else kind} '{name}': choose one of {choices}"
+        )
     return path
 
 
@@ -92,12 +96,15 @@ def _check_path(cls: Any, path: list[str], text: str) -> None:
     tp = cls
     for i, part in enumerate(path):
         tp = _strip_optional(tp)
+        if tp is Any:
+            return  # free-form below here: validated where it is used
         if dataclasses.is_dataclass(tp):
             fields = {f.name: f for f in dataclasses.fields(tp)}
             if part not in fields:
                 where = ".".join(path[:i]) or "the config"
                 raise UserError(
-                    f"--set {text}: unknown key '{part}' in {where}; known keys: {', '.join(fields)}"
+                    f"--set {text}: unknown key '{part}' in {where}; "
+                    f"known keys: {', '.join(fields)}"
                 )
             tp = _hints(tp)[part]
         elif get_origin(tp) is dict:
@@ -196,7 +203,8 @@ def _convert(tp: Any, value: Any, where: str, key: str) -> Any:
         if origin is tuple and args and args[-1] is not Ellipsis:
             if len(value) != len(args):
                 raise UserError(f"{at} must have {len(args)} items, got {len(value)}")
-            return tuple(_convert(a, v, where, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+            pairs = enumerate(zip(args, value, strict=True))
+            return tuple(_convert(a, v, where, f"{key}[{i}]") for i, (a, v) in pairs)
         item = args[0] if args else Any
         out = [_convert(item, v, where, f"{key}[{i}]") for i, v in enumerate(value)]
         return tuple(out) if origin is tuple else out
@@ -204,7 +212,10 @@ def _convert(tp: Any, value: Any, where: str, key: str) -> Any:
         if not isinstance(value, dict):
             raise UserError(f"{at} must be a mapping, got {type(value).__name__}")
         kt, vt = get_args(tp) or (Any, Any)
-        return {_convert(kt, k, where, f"{key}.{k}"): _convert(vt, v, where, f"{key}.{k}") for k, v in value.items()}
+        return {
+            _convert(kt, k, where, f"{key}.{k}"): _convert(vt, v, where, f"{key}.{k}")
+            for k, v in value.items()
+        }
     if tp is Any:
         return value
     if tp is bool:

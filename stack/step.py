@@ -1,4 +1,4 @@
-"""What one control step produced: the run loop hands this to its subscribers (recorder, summary)."""
+"""What one control step produced; the run loop hands it to subscribers (recorder, summary)."""
 
 from __future__ import annotations
 

@@ -1,0 +1,179 @@
+"""`stack`: the one console script (DESIGN.md section 5).
+
+Each subcommand imports its implementation lazily, so `stack --help` is instant and a
+command pays only for what it uses. Bad input anywhere below raises `UserError`; this
+module turns it into one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Callable, Sequence
+
+from stack.errors import UserError
+
+EXIT_BAD_INPUT = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line naming the fix, and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UserError(f"{message} (see `{self.prog} --help`)")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"seed '{text}' is not a whole number") from None
+    if not 0 <= value < 2**31:
+        raise argparse.ArgumentTypeError(f"seed must be in [0, 2^31), got {value}")
+    return value
+
+
+def _add_episode_args(p: argparse.ArgumentParser, *, robot_default: str | None) -> None:
+    p.add_argument(
+        "--robot",
+        default=robot_default,
+        required=robot_default is None,
+        help="robot config name (configs/robots): aloha_twin or aloha_real",
+    )
+    p.add_argument("--task", required=True, help="task name (configs/tasks): fold, pick_vegetables")
+    p.add_argument(
+        "--policy",
+        default=None,
+        help="checkpoint path, 'scripted', a policy config name (core_tiny, dense_tiny) "
+        "or zenoh:ENDPOINT; default: the task's shipped checkpoint",
+    )
+    p.add_argument("--episodes", type=_positive_int, default=1, help="number of episodes")
+    p.add_argument(
+        "--seed", type=_seed, default=0, help="seed of the first episode (then seed+1, ...)"
+    )
+    p.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="inject a fault, e.g. depth:cam_high:drop@2.0 (repeatable; DESIGN.md s.7)",
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config key by its dotted path, e.g. executor.strategy=rtc",
+    )
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="pace the loop on the wall clock with the policy on its own worker",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="stack", description="CoRE-VLA control stack for bimanual ALOHA robots.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    p = sub.add_parser("run", help="run closed-loop episodes and record them")
+    _add_episode_args(p, robot_default=None)
+    p.add_argument("--no-depth", action="store_true", help="run without depth (z_mod = 0)")
+    p.add_argument("--out", default="runs", help="output folder (default: runs/)")
+    p.set_defaults(handler=_run)
+
+    p = sub.add_parser("eval", help="evaluate a policy over many seeded episodes")
+    _add_episode_args(p, robot_default="aloha_twin")
+    p.add_argument("--depth", choices=("on", "off"), default="on", help="depth available or not")
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=None,
+        help="episodes in parallel over processes (default: number of cores)",
+    )
+    p.add_argument("--record", action="store_true", help="also write each episode's recording")
+    p.add_argument("--out", default="runs", help="output folder for eval.json (default: runs/)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(handler=_eval)
+
+    p = sub.add_parser("check-robot", help="compare the robot's URDF with the twin's MJCF")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(handler=_check_robot)
+
+    p = sub.add_parser(
+        "review", help="open a recording in the Rerun viewer with the stack's layout"
+    )
+    p.add_argument("path", help="an episode.rrd")
+    p.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1")
+    p.add_argument("--port", type=_positive_int, default=9090, help="web viewer port (with --web)")
+    p.set_defaults(handler=_review)
+
+    p = sub.add_parser("bench", help="measured performance figures")
+    p.add_argument("subject", choices=("executor", "policy", "twin", "recorder", "transport"))
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(handler=_bench)
+
+    return parser
+
+
+def _run(args: argparse.Namespace) -> int:
+    from stack.commands.run import run_command
+
+    return run_command(args)
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from stack.commands.evaluate import eval_command
+
+    return eval_command(args)
+
+
+def _check_robot(args: argparse.Namespace) -> int:
+    from stack.commands.check_robot import check_robot_command
+
+    return check_robot_command(args)
+
+
+def _review(args: argparse.Namespace) -> int:
+    from stack.review import review
+
+    return review(args.path, web=args.web, port=args.port)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from stack.commands.bench import bench_command
+
+    return bench_command(args)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        handler: Callable[[argparse.Namespace], int] = args.handler
+        return handler(args)
+    except UserError as e:
+        prog = getattr(e, "prog", None) or "stack"
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("stack: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Implementations of the `stack` subcommands (stack/cli.py parses, these do)."""

@@ -1,0 +1,83 @@
+"""Which policy a run uses: `--policy` resolved to an object with the policy face.
+
+The face (DESIGN.md section 8): `infer(obs, z_mod=1, seed=0, guide=None) -> {"actions":
+float32[H+1, 14], ...}` plus `horizon`, `cameras`, `image_size`, `supports_guidance`,
+`name`. Accepted specs: `scripted` (the twin's expert), a policy config name (random
+init, seeded), a checkpoint path, `zenoh:ENDPOINT` (a served policy); left out, the
+task's default (its shipped checkpoint, or the scripted expert until one ships).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from stack.errors import UserError
+from stack.paths import REPO_ROOT
+
+SCRIPTED = "scripted"
+REMOTE_PREFIX = "zenoh:"
+
+
+@dataclass
+class PolicyChoice:
+    spec: str  # what the user asked for (or the task default)
+    kind: str  # scripted | config | checkpoint | remote
+    label: str  # what summaries call it
+    note: str = ""  # e.g. why the default is the scripted expert
+
+
+def choose(spec: str | None, task_default: str, task_name: str) -> PolicyChoice:
+    if spec is None:
+        spec = task_default
+        if spec == SCRIPTED:
+            return PolicyChoice(
+                SCRIPTED,
+                "scripted",
+                SCRIPTED,
+                note=f"default: no trained checkpoint ships for '{task_name}' yet",
+            )
+        path = (REPO_ROOT / spec).resolve()
+        if not path.exists():
+            raise UserError(
+                f"the default checkpoint for '{task_name}' ({spec}) is missing: "
+                f"restore it or pass --policy"
+            )
+        return PolicyChoice(str(path), "checkpoint", Path(spec).name, note="default checkpoint")
+    if spec == SCRIPTED:
+        return PolicyChoice(SCRIPTED, "scripted", SCRIPTED)
+    if spec.startswith(REMOTE_PREFIX):
+        return PolicyChoice(spec, "remote", spec)
+    if "/" in spec or spec.endswith((".safetensors", ".json")) or Path(spec).exists():
+        if not Path(spec).exists():
+            raise UserError(f"checkpoint '{spec}' does not exist: check the path")
+        return PolicyChoice(spec, "checkpoint", spec)
+    return PolicyChoice(spec, "config", spec)
+
+
+def load(
+    choice: PolicyChoice, *, scripted_factory: Any, seed: int = 0, remote_timeout_s: float = 2.0
+) -> Any:
+    """Build the policy; `scripted_factory()` gives the twin's expert (only the twin has one)."""
+    if choice.kind == "scripted":
+        if scripted_factory is None:
+            raise UserError("--policy scripted needs the twin: use --robot aloha_twin")
+        return scripted_factory()
+    if choice.kind == "remote":
+        from stack.transport.client import connect_policy
+
+        return connect_policy(choice.spec, timeout_s=remote_timeout_s)
+    import policy as policy_pkg
+
+    try:
+        return (
+            policy_pkg.load(choice.spec, seed=seed)
+            if choice.kind == "config"
+            else policy_pkg.load(choice.spec)
+        )
+    except UserError:
+        raise
+    except (ValueError, KeyError, FileNotFoundError, OSError) as e:
+        what = "policy config" if choice.kind == "config" else "checkpoint"
+        raise UserError(f"cannot load {what} '{choice.spec}': {e}") from None
