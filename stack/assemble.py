@@ -1,0 +1,133 @@
+"""Build what an episode runs with from the run config: robot, policy, executor, safety.
+
+`prepare()` checks every input (configs, overrides, policy, fault specs, hardware)
+before anything is written, so bad input fails fast with one line; `run_one()` then
+builds the per-episode parts (the twin is re-seeded per episode) and runs it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from stack import policies
+from stack.episode import EpisodeParts, run_episode
+from stack.errors import UserError
+from stack.progress import EpisodeProgress
+from stack.run_config import RunConfig, load_run_config
+from stack.supervision import Supervision
+
+
+@dataclass
+class RunContext:
+    cfg: RunConfig
+    choice: policies.PolicyChoice
+    faults: list[Any]
+    depth: bool
+    realtime: bool
+    policy: Any = None  # loaded once; None for the scripted expert (bound to each world)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def task_name(self) -> str:
+        return self.cfg.task.name
+
+    @property
+    def policy_label(self) -> str:
+        return self.choice.label
+
+    @property
+    def policy_note(self) -> str:
+        return self.choice.note
+
+
+def prepare(
+    *,
+    robot: str,
+    task: str,
+    policy: str | None,
+    faults: list[str],
+    overrides: list[str],
+    depth: bool,
+    realtime: bool,
+) -> RunContext:
+    cfg = load_run_config(robot, task, overrides)
+    choice = policies.choose(policy, cfg.task.default_policy, cfg.task.name)
+    parsed = parse_faults(faults)
+    from stack.robot_factory import check_backend
+
+    check_backend(cfg.robot, realtime=realtime)  # aloha_real without hardware fails here
+    ctx = RunContext(cfg=cfg, choice=choice, faults=parsed, depth=depth, realtime=realtime)
+    if choice.kind != "scripted":
+        ctx.policy = policies.load(choice, scripted_factory=None)
+    return ctx
+
+
+def parse_faults(specs: list[str]) -> list[Any]:
+    if not specs:
+        return []
+    from stack.faults import parse_fault
+
+    return [parse_fault(s) for s in specs]
+
+
+def run_one(
+    ctx: RunContext, seed: int, out_dir: Path | None, *, record: bool, progress_desc: str | None
+) -> dict[str, Any]:
+    from stack.robot_factory import make_backend
+
+    cfg = ctx.cfg
+    robot = make_backend(cfg.robot, cfg.task, seed=seed, realtime=ctx.realtime)
+    try:
+        robot.connect()
+        policy = ctx.policy if ctx.policy is not None else robot.scripted_policy()
+        desc = robot.description
+        dt = 1.0 / cfg.robot.control_hz
+        from stack.executor import Executor
+
+        executor = Executor(cfg.executor, desc, robot.kinematics_model(), control_dt=dt)
+        max_steps = round(cfg.task.episode_s / dt)
+        subscribers: list[Any] = []
+        meta = {
+            "robot": ctx.cfg.robot_name,
+            "task": cfg.task.name,
+            "policy": ctx.policy_label,
+            "policy_note": ctx.policy_note,
+            "seed": seed,
+            "config": cfg.as_dict(),
+            "control_dt": dt,
+            "joint_names": list(desc.joint_names),
+            "cameras": list(desc.cameras),
+            "model": robot.kinematics_model(),
+            "faults": [str(f) for f in ctx.faults],
+        }
+        if record and out_dir is not None:
+            from stack.recorder import Recorder
+
+            out_dir.mkdir(parents=True, exist_ok=True)
+            meta["recording"] = str(out_dir / "episode.rrd")
+            subscribers.append(Recorder(out_dir / "episode.rrd"))
+        if progress_desc:
+            subscribers.append(EpisodeProgress(max_steps, progress_desc))
+        parts = EpisodeParts(
+            robot=robot,
+            policy=policy,
+            executor=executor,
+            safety=Supervision(tuple(getattr(policy, "cameras", None) or desc.cameras)),
+            description=desc,
+            prompt=cfg.task.prompt,
+            control_dt=dt,
+            max_steps=max_steps,
+            settle_steps=round(cfg.task.settle_s / dt),
+            delay_s=executor.latency_s(policy),
+            realtime=ctx.realtime,
+            depth_enabled=ctx.depth,
+            subscribers=subscribers,
+            meta=meta,
+        )
+        return run_episode(parts, seed)
+    except UserError:
+        raise
+    finally:
+        robot.close()

@@ -1,0 +1,101 @@
+"""An episode's `summary.json` (DESIGN.md section 5) and the audit of what was sent.
+
+The audit is independent of the guard: it checks every command the robot received
+against the description's ranges and velocity limits, so `limit_violations` is a
+measurement, not the guard's own opinion of itself.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from stack.step import StepRecord, StepSubscriber
+
+
+class CommandAudit(StepSubscriber):
+    """Counts commands outside the ranges or faster than the velocity limits."""
+
+    def __init__(
+        self,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        vmax: np.ndarray,
+        dt: float,
+        tol: float = 1e-6,
+        vel_tol: float = 0.02,
+    ) -> None:
+        self.lo, self.hi, self.vmax, self.dt = lo, hi, vmax, dt
+        self.tol, self.vel_tol = tol, vel_tol
+        self.violations = 0
+        self.non_finite = 0
+        self.max_speed_ratio = 0.0
+        self._prev: np.ndarray | None = None
+
+    def on_step(self, rec: StepRecord) -> None:
+        q = rec.q_command
+        bad = False
+        if not np.all(np.isfinite(q)):
+            self.non_finite += 1
+            bad = True
+        elif np.any(q < self.lo - self.tol) or np.any(q > self.hi + self.tol):
+            bad = True
+        if self._prev is not None and np.all(np.isfinite(q)):
+            ratio = float(np.max(np.abs(q - self._prev) / self.dt / self.vmax))
+            self.max_speed_ratio = max(self.max_speed_ratio, ratio)
+            bad = bad or ratio > 1.0 + self.vel_tol
+        self.violations += int(bad)
+        self._prev = q.copy()
+
+
+class EventLog(StepSubscriber):
+    """Collects safety events and z_mod statistics for the summary."""
+
+    def __init__(self) -> None:
+        self.events: list[dict[str, Any]] = []
+        self.steps = 0
+        self.z_mod_on_steps = 0
+        self.z_mod_switches = 0
+        self._last_z: int | None = None
+
+    def on_step(self, rec: StepRecord) -> None:
+        self.steps += 1
+        self.z_mod_on_steps += int(rec.z_mod == 1)
+        if self._last_z is not None and rec.z_mod != self._last_z:
+            self.z_mod_switches += 1
+        self._last_z = rec.z_mod
+        for e in rec.events:
+            self.events.append({"t": round(e.t, 4), "kind": e.kind, "detail": e.detail})
+
+    @property
+    def depth_available_fraction(self) -> float:
+        return self.z_mod_on_steps / self.steps if self.steps else 0.0
+
+
+def write_json_atomic(path: Path, data: dict[str, Any]) -> None:
+    """Write next to the target and rename: a reader never sees half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f, indent=2, default=_jsonable)
+            f.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serializable: {type(obj).__name__}")

@@ -1,0 +1,100 @@
+"""Bad input at the CLI: one clear line on stderr, exit status 2, nothing written."""
+
+import subprocess
+import sys
+
+import pytest
+
+from stack.cli import main
+
+BAD = [
+    (["run", "--robot", "aloha_moon", "--task", "fold"], "unknown robot 'aloha_moon'"),
+    (["run", "--robot", "aloha_twin", "--task", "juggle"], "unknown task 'juggle'"),
+    (["run", "--robot", "aloha_twin", "--task", "fold", "--episodes", "0"], "at least 1"),
+    (["run", "--robot", "aloha_twin", "--task", "fold", "--episodes", "two"], "not a whole number"),
+    (["run", "--robot", "aloha_twin", "--task", "fold", "--seed", "-3"], "seed must be in"),
+    (
+        ["run", "--robot", "aloha_twin", "--task", "fold", "--set", "executor.nope=1"],
+        "unknown key 'nope'",
+    ),
+    (
+        ["run", "--robot", "aloha_twin", "--task", "fold", "--set", "task.episode_s=fast"],
+        "'episode_s' must be a number",
+    ),
+    (
+        ["run", "--robot", "aloha_twin", "--task", "fold", "--set", "nosection=1"],
+        "must start with a section",
+    ),
+    (["run", "--robot", "aloha_twin", "--task", "fold", "--set", "task.episode_s"], "malformed"),
+    (
+        ["run", "--robot", "aloha_twin", "--task", "fold", "--policy", "ckpt/missing.safetensors"],
+        "does not exist",
+    ),
+    (["run", "--robot", "aloha_twin", "--task", "fold", "--fault", "depth:cam_high:drop"], "fault"),
+    (["run", "--robot", "aloha_twin", "--task", "fold", "--fault", "laser:zap@1"], "fault"),
+    (["run", "--robot", "aloha_real", "--task", "fold"], "no hardware configured"),
+    (["eval", "--task", "fold", "--episodes", "-1"], "at least 1"),
+    (["bench", "gpu"], "invalid choice"),
+    (["review", "nowhere.rrd"], "nowhere.rrd"),
+    (["frobnicate"], "invalid choice"),
+]
+
+
+@pytest.mark.parametrize(("argv", "message"), BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_bad_input_is_one_line_exit_2(argv, message, capsys, tmp_path):
+    out = tmp_path / "runs"
+    if argv[0] in ("run", "eval"):
+        argv = [*argv, "--out", str(out)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert message in err
+    assert "Traceback" not in err
+    assert not out.exists() or not any(out.iterdir()), "nothing may be written on bad input"
+
+
+def test_corrupt_checkpoint_is_one_line(capsys, tmp_path):
+    bad = tmp_path / "ckpt"
+    bad.mkdir()
+    (bad / "model.safetensors").write_bytes(b"this is not a checkpoint")
+    (bad / "config.json").write_text("{not json")
+    assert (
+        main(
+            [
+                "run",
+                "--robot",
+                "aloha_twin",
+                "--task",
+                "fold",
+                "--policy",
+                str(bad),
+                "--out",
+                str(tmp_path / "runs"),
+            ]
+        )
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+
+
+def test_real_process_prints_no_traceback(tmp_path):
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "stack.cli",
+            "run",
+            "--robot",
+            "aloha_twin",
+            "--task",
+            "nope",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 2
+    assert r.stderr.strip().count("\n") == 0 and "Traceback" not in r.stderr
