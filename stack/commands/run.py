@@ -30,7 +30,9 @@ def check_writable(root: Path) -> None:
         probe.write_text("")
         probe.unlink()
     except OSError as e:
-        raise UserError(f"cannot write to output folder {root}: {e.strerror}; pick another --out")
+        raise UserError(
+            f"cannot write to output folder {root}: {e.strerror}; pick another --out"
+        ) from None
 
 
 def run_command(args: argparse.Namespace) -> int:
