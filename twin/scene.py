@@ -43,6 +43,19 @@ HOME_Q14 = np.array(
     dtype=np.float64,
 )
 
+# Tool centre point on the gripper link's x axis (the pointing direction), metres.
+TCP_OFFSET = 0.135
+TCP_SITES = tuple(f"{p}/tcp" for p in ARM_PREFIXES)
+FINGER_GEOMS = tuple(
+    (f"{p}/10_left_gripper_finger", f"{p}/10_right_gripper_finger") for p in ARM_PREFIXES
+)
+
+
+def finger_gap(opening: float) -> float:
+    """Distance between the finger pads (m) at a gripper opening (the left_finger slide)."""
+    return 2.0 * opening - 0.0448
+
+
 CAMERAS = ("cam_high", "cam_left_wrist", "cam_right_wrist")
 
 TABLE_HALF = (0.6096, 0.381, 0.015)  # the gym-aloha tabletop slab, metres
@@ -155,6 +168,17 @@ def _add_cameras(spec: mujoco.MjSpec) -> None:
         )
 
 
+def _add_tcp_sites(spec: mujoco.MjSpec) -> None:
+    # The tool centre point: between the finger pads, 1.9 cm above the finger tips.
+    for prefix in ARM_PREFIXES:
+        spec.body(f"{prefix}/gripper_link").add_site(
+            name=f"{prefix}/tcp",
+            pos=[TCP_OFFSET, 0.0, 0.0],
+            size=[0.004, 0.0, 0.0],
+            rgba=[1.0, 0.0, 0.0, 0.0],
+        )
+
+
 def _configure_physics_and_visual(spec: mujoco.MjSpec, physics_dt: float) -> None:
     spec.option.timestep = physics_dt
     spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
@@ -206,6 +230,7 @@ def build_spec(
     _strip_demo_content(spec)
     _add_environment(spec)
     _add_cameras(spec)
+    _add_tcp_sites(spec)
     _configure_physics_and_visual(spec, physics_dt)
     if joint_ranges:
         _apply_joint_ranges(spec, joint_ranges)

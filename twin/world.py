@@ -29,6 +29,7 @@ class World:
     ):
         self.task = task
         self.physics_dt = float(physics_dt)
+        self.joint_ranges = dict(joint_ranges) if joint_ranges else None
         self.spec = scene.build_spec(task.build, self.physics_dt, joint_ranges)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
