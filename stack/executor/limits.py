@@ -1,0 +1,263 @@
+"""The mink limits filter: one differential-IK step per control step.
+
+From the blended target, a posture task (or a frame task per gripper in `ee`
+mode) asks for the whole step at once; mink's ConfigurationLimit (ranges less a
+margin), VelocityLimit (the description's vmax, scaled) and CollisionAvoidanceLimit
+(left arm vs right arm, each arm vs the table) cut it to what is allowed, solved as
+one QP with daqp. The filter integrates its own limited path (a reference the
+smoother then follows), so a target far away is approached at the velocity bound
+instead of being jumped to.
+
+Grippers are not part of the kinematic chain: they get the range and velocity
+bound here directly. The model's other joints (finger slides, objects' free
+joints) are frozen, with the fingers held open, the conservative shape for
+collision checks.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import daqp
+import mink
+import mujoco
+import numpy as np
+import qpsolvers
+
+from stack.executor.config import LimitsConfig
+from stack.executor.robot import ARM, ARM_JOINTS, GRIPPERS, SIDES, JointLimits
+
+
+def _find_one(names: list[str], suffixes: tuple[str, ...], what: str) -> int:
+    hits = [i for i, n in enumerate(names) if n.endswith(suffixes)]
+    if len(hits) != 1:
+        found = "none" if not hits else ", ".join(names[i] for i in hits)
+        raise ValueError(f"the limits model needs exactly one {what} (found {found})")
+    return hits[0]
+
+
+def _subtree_geoms(model: mujoco.MjModel, root: int) -> list[int]:
+    def under(b: int) -> bool:
+        while b > 0:
+            if b == root:
+                return True
+            b = model.body_parentid[b]
+        return False
+
+    return [g for g in range(model.ngeom) if under(model.geom_bodyid[g])]
+
+
+class LimitsFilter:
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        desc: JointLimits,
+        cfg: LimitsConfig,
+        control_dt: float,
+        mode: str = "joint",
+    ) -> None:
+        self.cfg = cfg
+        self.dt = control_dt
+        self.mode = mode
+        self.model = m = copy.deepcopy(model)  # ranges and limits are edited below
+        jnames = [m.joint(j).name for j in range(m.njnt)]
+        arm_jnt = [
+            _find_one(jnames, (f"{s}/{n}", f"{s}_{n}"), f"{s} {n} joint")
+            for s in SIDES
+            for n in ARM_JOINTS
+        ]
+        self.qadr = m.jnt_qposadr[arm_jnt].copy()
+        self.vadr = m.jnt_dofadr[arm_jnt].copy()
+        lo, hi = np.asarray(desc.lo, float), np.asarray(desc.hi, float)
+        self.grip_lo, self.grip_hi = lo[GRIPPERS], hi[GRIPPERS]
+        self.grip_step = np.asarray(desc.vmax, float)[GRIPPERS] * cfg.velocity_scale * control_dt
+
+        # The description's ranges are the robot's truth; the model's may differ.
+        self.q = m.qpos0.copy()
+        for j in range(m.njnt):
+            if j in arm_jnt:
+                continue
+            kind = m.jnt_type[j]
+            if m.jnt_limited[j] and kind in (
+                mujoco.mjtJoint.mjJNT_SLIDE,
+                mujoco.mjtJoint.mjJNT_HINGE,
+            ):
+                r = m.jnt_range[j]
+                self.q[m.jnt_qposadr[j]] = r[0] if abs(r[0]) > abs(r[1]) else r[1]  # open
+            m.jnt_limited[j] = 0
+        for i, j in enumerate(arm_jnt):
+            m.jnt_range[j] = (lo[ARM][i], hi[ARM][i])
+            m.jnt_limited[j] = 1
+        self.lo_arm = lo[ARM] + cfg.range_margin
+        self.hi_arm = hi[ARM] - cfg.range_margin
+        if np.any(self.lo_arm >= self.hi_arm):
+            raise ValueError("limits.range_margin leaves no room inside a joint range: lower it")
+        self.arm_step = np.asarray(desc.vmax, float)[ARM] * cfg.velocity_scale * control_dt
+
+        self.configuration = mink.Configuration(m, self.q)
+        self.posture = mink.PostureTask(m, cost=cfg.posture_cost)
+        self.limits: list = [
+            mink.ConfigurationLimit(
+                m, gain=cfg.range_gain, min_distance_from_limits=cfg.range_margin
+            ),
+            mink.VelocityLimit(
+                m,
+                {jnames[j]: desc.vmax[ARM][i] * cfg.velocity_scale for i, j in enumerate(arm_jnt)},
+            ),
+        ]
+        self.collision: mink.CollisionAvoidanceLimit | None = None
+        col = cfg.collision
+        if col.enabled and col.pairs:
+            groups: dict[str, list[int]] = {}
+            for k, s in enumerate(SIDES):  # an arm: every geom under the body above its waist
+                waist_body = m.jnt_bodyid[arm_jnt[6 * k]]
+                groups[f"{s}_arm"] = _subtree_geoms(m, m.body_parentid[waist_body])
+            gnames = [m.geom(g).name for g in range(m.ngeom)]
+            missing = [g for g in col.table_geoms if g not in gnames]
+            if missing:
+                raise ValueError(
+                    f"table geom {missing[0]!r} is not in the limits model: set "
+                    "limits.collision.table_geoms to the table's geom names"
+                )
+            groups["table"] = [gnames.index(g) for g in col.table_geoms]
+            self.collision = mink.CollisionAvoidanceLimit(
+                m,
+                [(groups[a], groups[b]) for a, b in col.pairs],
+                gain=col.gain,
+                minimum_distance_from_collisions=col.min_distance,
+                collision_detection_distance=col.detection_distance,
+            )
+            self.limits.append(self.collision)
+        frozen = sorted(set(range(m.nv)) - set(self.vadr.tolist()))
+        self.constraints = [mink.DofFreezingTask(m, dof_indices=frozen)] if frozen else []
+        self.tasks: list = [self.posture]
+        self.frames: list[mink.FrameTask] = []
+        if mode == "ee":
+            bnames = [m.body(b).name for b in range(m.nbody)]
+            for suffix in cfg.ee.frames:
+                b = _find_one(bnames, (suffix,), f"end-effector body ending in {suffix!r}")
+                self.frames.append(
+                    mink.FrameTask(
+                        bnames[b],
+                        "body",
+                        position_cost=cfg.ee.position_cost,
+                        orientation_cost=cfg.ee.orientation_cost,
+                    )
+                )
+            self.tasks = [*self.frames, self.posture]
+            self.posture.set_cost(cfg.ee.posture_cost)
+        self._target = self.q.copy()
+        self._grip = np.zeros(2)
+        self.nearest = math.nan  # distance of the nearest collision pair in range (m), or NaN
+        self.collision_active = False  # the collision limit cut this step
+        self.fallback = False  # the QP had no solution: stepped toward the range instead
+
+    def reset(self, q14: np.ndarray) -> None:
+        self.q[self.qadr] = q14[ARM]
+        self._grip[:] = np.clip(q14[GRIPPERS], self.grip_lo, self.grip_hi)
+        self.configuration.update(self.q)
+
+    def state(self) -> np.ndarray:
+        out = np.empty(14)
+        out[ARM] = self.q[self.qadr]
+        out[GRIPPERS] = self._grip
+        return out
+
+    def step(self, target: np.ndarray, out: np.ndarray, joints: bool = False) -> np.ndarray:
+        """Limit the blended `target` into `out`: 14 joints in joint mode (or with
+        `joints`), else per arm [x y z rx ry rz gripper] (world frame, rotation vector)."""
+        self.configuration.update(self.q)
+        if self.mode == "ee" and not joints:
+            dq = self._solve_frames(target)
+        else:
+            dq = self._solve_posture(target[ARM])
+        q_arm = self.q[self.qadr]
+        self.fallback = dq is None
+        if dq is None:  # only reachable from outside the ranges: head back inside, bounded
+            back = np.clip(q_arm, self.lo_arm, self.hi_arm) - q_arm
+            dq = np.clip(back, -self.arm_step, self.arm_step)
+            self.nearest, self.collision_active = math.nan, False
+        q_arm += dq
+        self.q[self.qadr] = q_arm
+        g = self._grip
+        g += np.clip(
+            np.clip(target[GRIPPERS], self.grip_lo, self.grip_hi) - g,
+            -self.grip_step,
+            self.grip_step,
+        )
+        out[ARM] = q_arm
+        out[GRIPPERS] = g
+        return out
+
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """mink's ConfigurationLimit and VelocityLimit on the arm joints, as box bounds on
+        the step (their QP rows are +-identity rows; daqp takes them as simple bounds)."""
+        q = self.q[self.qadr]
+        lim = self.limits[0]
+        upper = np.minimum(lim.gain * (lim.upper[self.qadr] - q), self.arm_step)
+        lower = np.maximum(lim.gain * (lim.lower[self.qadr] - q), -self.arm_step)
+        return lower, upper
+
+    def _collision_rows(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """mink's collision rows that are live (a pair inside the detection distance)."""
+        self.nearest, self.collision_active = math.nan, False
+        if self.collision is None:
+            return None
+        c = self.collision.compute_qp_inequalities(self.configuration, self.dt)
+        live = np.isfinite(c.h)
+        if not live.any():
+            return None
+        col = self.cfg.collision
+        h = c.h[live]
+        self.nearest = float(col.min_distance + max(h.min(), 0.0) * self.dt / col.gain)
+        return np.ascontiguousarray(c.G[live][:, self.vadr]), h
+
+    def _solve_posture(self, target_arm: np.ndarray) -> np.ndarray | None:
+        """The posture task's step, cut to the limits. Its Hessian is a multiple of the
+        identity, so without a live collision row the QP's answer is the clipped step."""
+        want = target_arm - self.q[self.qadr]
+        lower, upper = self._bounds()
+        if np.any(lower > upper + 1e-12):
+            return None
+        rows = self._collision_rows()
+        if rows is None:
+            return np.clip(want, lower, upper)
+        G, h = rows
+        w = self.cfg.posture_cost**2
+        n = len(want)
+        H = np.eye(n) * (w + self.cfg.damping)
+        bupper = np.concatenate([upper, h])
+        blower = np.concatenate([lower, np.full(len(h), -1e30)])
+        x, _, flag, _ = daqp.solve(H, -w * want, G, bupper, blower, np.zeros(len(bupper), np.int32))
+        if flag < 1:
+            return None
+        self.collision_active = bool(np.any(G @ x >= h - 1e-9))
+        return x
+
+    def _solve_frames(self, target: np.ndarray) -> np.ndarray | None:
+        """ee mode: mink's frame tasks and limits through solve_ik's own QP build."""
+        for k, task in enumerate(self.frames):
+            a = target[7 * k : 7 * k + 6]
+            task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.exp(a[3:6]), a[:3]))
+        self._target[:] = self.q  # posture: stay put where the frames leave freedom
+        self.posture.set_target(self._target)
+        problem = mink.build_ik(
+            self.configuration, self.tasks, self.dt, self.cfg.damping, self.limits, self.constraints
+        )
+        result = qpsolvers.solve_problem(problem, solver="daqp")
+        if not result.found:
+            return None
+        dq = result.x[self.vadr]
+        if self.collision is not None:
+            n = self.collision.max_num_contacts
+            G, h = problem.G[-n:], problem.h[-n:]
+            live = np.isfinite(h)
+            self.collision_active = bool(np.any(G[live] @ result.x >= h[live] - 1e-9))
+            col = self.cfg.collision
+            self.nearest = (
+                float(col.min_distance + max(h[live].min(), 0.0) * self.dt / col.gain)
+                if live.any()
+                else math.nan
+            )
+        return dq
