@@ -159,8 +159,7 @@ class FoldTask(Task):
                 self._body_pos0[:, 2],
             ]
         )
-        data.qpos[self._qadr] = placed - self._body_pos0
-        data.qvel[self._dadr] = 0.0
+        self.place(data, placed)
         self.yaw = yaw
         self._flat = placed
         self.scorer.reset(placed)
@@ -171,6 +170,17 @@ class FoldTask(Task):
     def score(self) -> TaskScore:
         score = self.scorer.score
         return TaskScore(score=score, subgoals=self.scorer.subgoals, success=score >= 100.0)
+
+    def place(self, data: mujoco.MjData, vertices: np.ndarray) -> None:
+        """Put the cloth's vertices at `vertices` (N, 3) at rest (for constructed states and
+        tests); call mujoco.mj_forward afterwards."""
+        v = np.asarray(vertices, dtype=np.float64)
+        if v.shape != self._body_pos0.shape or not np.all(np.isfinite(v)):
+            raise ValueError(
+                f"cloth vertices of shape {v.shape}: give {self._body_pos0.shape} finite values"
+            )
+        data.qpos[self._qadr] = v - self._body_pos0
+        data.qvel[self._dadr] = 0.0
 
     # --- ground truth ----------------------------------------------------------------------
     def vertices(self, data: mujoco.MjData) -> np.ndarray:

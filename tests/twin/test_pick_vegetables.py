@@ -1,0 +1,85 @@
+"""The pick_vegetables scorer on constructed states, and a full expert episode."""
+
+import numpy as np
+import pytest
+
+import twin
+from twin import scene
+from twin.motion import CartesianPlanner, Pose, Segment, down_rot
+from twin.rollout import run_expert
+from twin.tasks.pick_vegetables import SUBGOALS
+
+
+@pytest.fixture()
+def world():
+    return twin.make_world("pick_vegetables", render=None, seed=2)
+
+
+def _place(world, veg, xyz, yaw=0.0):
+    a = world.task._qadr[veg]
+    world.data.qpos[a : a + 3] = xyz
+    world.data.qpos[a + 3 : a + 7] = [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]
+    world.data.qvel[world.task._dadr[veg] : world.task._dadr[veg] + 6] = 0
+
+
+def test_initial_state_scores_zero(world):
+    world.advance(0.5)
+    s = world.score()
+    assert s.score == 0.0 and not s.success and set(s.subgoals) == set(SUBGOALS)
+    assert not any(s.subgoals.values())
+
+
+def test_vegetables_on_the_plate_are_placed_not_grasped(world):
+    p = world.task.params
+    plate = world.ground_truth()["objects/plate/pose"][:3]
+    _place(world, "cucumber", plate + [0, 0.03, 0.012 + p.cucumber_radius + 0.002])
+    _place(world, "eggplant", plate + [0, -0.03, 0.012 + p.eggplant_radii[2] + 0.002])
+    world.advance(0.6)
+    s = world.score()
+    assert s.subgoals["place_cucumber"] and s.subgoals["place_eggplant"]
+    assert not s.subgoals["grasp_cucumber"] and not s.subgoals["grasp_eggplant"]
+    assert s.score == 50.0
+
+
+def test_vegetable_on_the_table_beside_the_plate_is_not_placed(world):
+    p = world.task.params
+    plate = world.ground_truth()["objects/plate/pose"][:3]
+    _place(world, "cucumber", plate + [0, -p.plate_radius - 0.06, p.cucumber_radius + 0.002])
+    world.advance(0.6)
+    assert not world.score().subgoals["place_cucumber"]
+
+
+def test_vegetable_held_in_the_gripper_is_grasped_and_latches(world):
+    p = world.task.params
+    target = np.array([-0.12, 0.45, 0.25])
+    planner = CartesianPlanner()
+    plan = planner.plan(twin.HOME_Q14, ([Segment(2.0, Pose(target, down_rot(np.pi / 2)))], []))
+    q = plan.q[-1].copy()
+    # Fingers just touching a cucumber held across the closing axis.
+    q[6] = (2 * p.cucumber_radius + 0.0448) / 2
+    world.joints.set_q14(world.model, world.data, q)
+    q[6] = twin.GRIPPER_CLOSED
+    world.set_targets(q)
+    _place(world, "cucumber", target, yaw=0.0)
+    world.advance(0.4)
+    s = world.score()
+    assert s.subgoals["grasp_cucumber"] and s.score == 25.0, s
+    # Still held after a while (friction holds it), and the subgoal latches after release.
+    world.advance(0.4)
+    assert world.task.subgoals_now(world.model, world.data)["grasp_cucumber"]
+    q[6] = twin.GRIPPER_OPEN
+    world.set_targets(q)
+    world.advance(0.6)
+    assert not world.task.subgoals_now(world.model, world.data)["grasp_cucumber"]
+    assert world.score().subgoals["grasp_cucumber"]
+
+
+def test_expert_solves_one_episode():
+    w = twin.make_world("pick_vegetables", render=None, seed=11)
+    expert = w.expert()
+    expert.reset()
+    chunk = expert.infer({}, horizon=17, dt=0.02)["actions"]
+    assert chunk.shape == (17, 14) and chunk.dtype == np.float32
+    assert expert.plan.max_speed()[list(scene.ARM_INDICES)].max() <= 1.25
+    s = run_expert(w)
+    assert s.success and s.score == 100.0, s

@@ -1,0 +1,79 @@
+import numpy as np
+import pytest
+
+import twin
+from twin.depth_noise import DepthNoise
+from twin.sensors import CameraSensors
+
+
+class DropDepth:
+    """A fault: no depth frames from one camera after t0."""
+
+    def __init__(self, cam, t0):
+        self.cam, self.t0 = cam, t0
+
+    def apply(self, cam, stream, frame, stamp, t):
+        if cam == self.cam and stream == "depth" and t >= self.t0:
+            return None, float("nan")
+        return frame, stamp
+
+
+class Log:
+    def __init__(self):
+        self.seen = []
+
+    def apply(self, cam, stream, frame, stamp, t):
+        self.seen.append((cam, stream, frame is None))
+        return frame, stamp
+
+
+@pytest.fixture(scope="module")
+def world():
+    w = twin.make_world("pick_vegetables", render=twin.RenderConfig(width=64, height=64), seed=1)
+    yield w
+    w.close()
+
+
+def test_camera_rate_and_stamps(world):
+    world.reset(1)
+    s = CameraSensors(world, rate_hz=25.0)
+    stamps = []
+    for _ in range(50):  # 1 s at the 50 Hz control rate
+        r = s.read()
+        rgb, rgb_stamp, depth, depth_stamp = r["cam_high"]
+        assert rgb.shape == (64, 64, 3) and depth.shape == (64, 64)
+        assert rgb_stamp == depth_stamp <= world.time
+        stamps.append(rgb_stamp)
+        world.advance(0.02)
+    assert len(set(stamps)) == 25
+    assert not rgb.flags.writeable  # frames are read-only
+
+
+def test_faults_apply_in_order_at_the_boundary(world):
+    world.reset(1)
+    s = CameraSensors(world, rate_hz=50.0)
+    s.add_fault(DropDepth("cam_high", t0=0.1))
+    log = Log()
+    s.add_fault(log)
+    assert s.read()["cam_high"][2] is not None
+    world.advance(0.1)
+    r = s.read()
+    assert r["cam_high"][2] is None and np.isnan(r["cam_high"][3])
+    assert r["cam_left_wrist"][2] is not None and r["cam_high"][0] is not None
+    # The second fault saw the first one's output.
+    assert ("cam_high", "depth", True) in log.seen
+    with pytest.raises(ValueError, match="apply"):
+        s.add_fault(object())
+
+
+def test_noise_is_seeded_per_frame(world):
+    def depth_after(seed):
+        world.reset(1)
+        s = CameraSensors(world, noise=DepthNoise("camera"), seed=seed)
+        s.read()
+        world.advance(0.1)
+        return s.read()["cam_high"][2]
+
+    a, b, c = depth_after(0), depth_after(0), depth_after(1)
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+    assert (a == 0).any()  # the camera model leaves holes
