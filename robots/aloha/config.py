@@ -1,0 +1,93 @@
+"""The robot section of a run config: configs/robots/<name>.yaml (aloha_twin, aloha_real).
+
+One dataclass for both backends: `backend` picks which, and only that backend's section is
+used. Loaded strictly by stack.config (unknown keys and wrong types are one clear error).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+CAMERAS = ["cam_high", "cam_left_wrist", "cam_right_wrist"]
+
+
+def _positive(value: float, name: str) -> None:
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a positive number, got {value!r}")
+
+
+@dataclass
+class CameraConfig:
+    width: int = 224
+    height: int = 224
+    rate_hz: float = 30.0  # frames per second of each camera (ALOHA's cameras run at 30)
+    depth: bool = True
+
+    def __post_init__(self) -> None:
+        _positive(self.rate_hz, "camera.rate_hz")
+
+
+@dataclass
+class DepthNoiseConfig:
+    model: Literal["clean", "camera", "pseudo"] = "camera"
+    params: dict[str, float] = field(default_factory=dict)  # the twin's DepthNoise fields
+
+
+@dataclass
+class TwinConfig:
+    physics_dt: float = 0.002  # s; the control period must be a multiple of it
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    depth_noise: DepthNoiseConfig = field(default_factory=DepthNoiseConfig)
+    scripted_horizon: int = 16  # the scripted policy's chunk: horizon + 1 steps
+
+    def __post_init__(self) -> None:
+        _positive(self.physics_dt, "twin.physics_dt")
+        if self.scripted_horizon < 1:
+            raise ValueError("twin.scripted_horizon must be at least 1")
+
+
+@dataclass
+class GripperCalibration:
+    closed: float
+    open: float
+
+
+@dataclass
+class RealConfig:
+    driver: str = ""  # "package.module:ClassName" of a Driver adapter (robots/aloha/driver.py)
+    device: str = ""  # what that driver opens: a serial port, a ROS namespace, an address
+    driver_args: dict[str, Any] = field(default_factory=dict)  # passed to the driver
+    open_timeout_s: float = 10.0  # connect(): the driver must open within this
+    reply_timeout_s: float = 0.05  # one boundary call; later is a missed reply, never a hang
+    link_timeout_s: float = 0.2  # no joint reply for this long: the link is lost
+    max_step_slack: float = 1.5  # a command moves at most slack x vmax x period per step
+    gripper: GripperCalibration | None = None  # this robot's gripper; None = the description's
+
+    def __post_init__(self) -> None:
+        for name in ("open_timeout_s", "reply_timeout_s", "link_timeout_s", "max_step_slack"):
+            _positive(getattr(self, name), f"real.{name}")
+
+
+@dataclass
+class RobotConfig:
+    backend: Literal["twin", "real"]
+    control_hz: float = 50.0
+    cameras: list[str] = field(default_factory=lambda: list(CAMERAS))
+    description: str = ""  # a description YAML; "" = robots/aloha/description.yaml
+    twin: TwinConfig = field(default_factory=TwinConfig)
+    real: RealConfig = field(default_factory=RealConfig)
+
+    def __post_init__(self) -> None:
+        _positive(self.control_hz, "control_hz")
+        unknown = [c for c in self.cameras if c not in CAMERAS]
+        if unknown:
+            raise ValueError(f"unknown camera {unknown[0]!r}: use some of {', '.join(CAMERAS)}")
+
+
+def load_robot_config(name: str, overrides: list[str] = ()) -> RobotConfig:
+    """configs/robots/<name>.yaml (or a YAML path) as a RobotConfig."""
+    from stack import config
+
+    return config.load(RobotConfig, config.named_config("robots", name), list(overrides))

@@ -1,0 +1,120 @@
+"""The driver boundary: where a vendor SDK (Interbotix, AgileX, a ROS bridge) plugs in.
+
+A driver speaks hardware units: arm joints in radians, each gripper in the unit of
+`grippers.real` in the description (Interbotix: the gripper motor angle in radians). The real
+backend maps to the stack's units, checks every command, and calls the driver only through
+`Channel`s, so a driver that stops answering is a missed reply and then a lost link, never a
+hung control loop.
+
+Timestamps: stamps a driver returns are `time.monotonic()` seconds at capture (convert the
+SDK's clock if it has its own), so they compare with the backend's `now()`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import threading
+from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+
+class DriverError(Exception):
+    """The hardware refused or failed an operation (the message says which and why)."""
+
+
+@dataclass
+class JointReading:
+    positions: np.ndarray  # float64[14], hardware units, joint-vector order
+    velocities: np.ndarray  # float64[14], hardware units per second
+    stamp: float  # monotonic seconds at capture
+
+
+@dataclass
+class CameraReading:
+    rgb: np.ndarray | None  # uint8 H x W x 3
+    rgb_stamp: float
+    depth: np.ndarray | None = None  # float32 H x W metres (convert uint16 mm in the driver)
+    depth_stamp: float = float("nan")
+
+
+class Driver(Protocol):
+    """What the real backend needs from the hardware. Calls may block; the backend bounds them."""
+
+    def open(self) -> None:
+        """Connect to the device (torque on, cameras streaming); raise DriverError if it cannot."""
+
+    def read_joints(self) -> JointReading: ...
+
+    def read_camera(self, name: str) -> CameraReading | None:
+        """The newest frames of camera `name` (cam_high, cam_left_wrist, cam_right_wrist)."""
+
+    def write_joints(self, q: np.ndarray) -> None:
+        """Position targets, float64[14] in hardware units."""
+
+    def close(self) -> None: ...
+
+
+def load_driver(spec: str, device: str, args: dict[str, Any]) -> Driver:
+    """Instantiate `package.module:ClassName` as `ClassName(device=device, **args)`."""
+    module_name, sep, cls_name = spec.partition(":")
+    if not sep or not module_name or not cls_name:
+        raise ValueError(f"driver '{spec}' is malformed: write it as package.module:ClassName")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as e:
+        raise ValueError(
+            f"driver module '{module_name}' cannot be imported ({e}): install its SDK"
+        ) from None
+    cls = getattr(module, cls_name, None)
+    if cls is None:
+        raise ValueError(f"driver module '{module_name}' has no class '{cls_name}'")
+    return cls(device=device, **args)
+
+
+class Channel:
+    """One path of calls into the driver, on its own thread, each bounded by a timeout.
+
+    While a call is unanswered, no further call is queued behind it: `call` answers at once
+    with `busy`, so a stuck SDK costs one thread, not the control loop. Its late answer is
+    kept (see `late_result`) so a slow reply is not lost.
+    """
+
+    def __init__(self, name: str):
+        self.name = name
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"aloha-{name}")
+        self._pending: Future | None = None
+        self._lock = threading.Lock()
+
+    def call(self, timeout_s: float, fn, *args) -> tuple[str, Any]:
+        """('ok', result) | ('timeout', None) | ('busy', None) | ('error', exception)."""
+        with self._lock:
+            if self._pending is not None and not self._pending.done():
+                return "busy", None
+            self._pending = fut = self._pool.submit(fn, *args)
+        try:
+            result = ("ok", fut.result(timeout=timeout_s))
+        except FutureTimeout:
+            return "timeout", None  # stays pending: its late answer is kept
+        except Exception as e:  # the driver's own failure, reported by the caller
+            result = ("error", e)
+        with self._lock:
+            if self._pending is fut:
+                self._pending = None
+        return result
+
+    def late_result(self) -> tuple[str, Any] | None:
+        """The answer of a call that timed out and has finished since, once."""
+        with self._lock:
+            fut = self._pending
+            if fut is None or not fut.done():
+                return None
+            self._pending = None
+        err = fut.exception()
+        return ("error", err) if err else ("ok", fut.result())
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
