@@ -1,0 +1,197 @@
+"""Serving a policy over zenoh: `stack serve-policy`.
+
+Two queryables: `policy/{name}/meta` answers at once from zenoh's own thread;
+`policy/{name}/infer` only hands the query to a worker thread, which decodes, runs
+the policy and replies. So inference never blocks zenoh's event loop (openpi's
+server does, DESIGN.md section 14): the meta query, liveliness and other clients
+keep being served while a chunk is computed.
+
+A request that is malformed, truncated or of the wrong dtype or shape is answered
+with an error reply naming the problem, and counted; the server carries on.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import queue
+import re
+import signal
+import sys
+import threading
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import zenoh
+
+from stack.errors import UserError
+from stack.transport import keys
+from stack.transport.codec import DecodeError, encode
+from stack.transport.messages import (
+    decode_request,
+    encode_error,
+    encode_reply,
+    policy_meta,
+)
+from stack.transport.session import TransportConfig, load_config, open_session
+
+QUEUE_DEPTH = 8  # queries waiting for the worker; beyond that a client is told "busy"
+
+
+class PolicyServer:
+    """A policy served on an open session until `close()`."""
+
+    def __init__(self, policy: Any, name: str, session: zenoh.Session, *, owns_session: bool):
+        keys.check_name(name, "policy name")
+        self.policy = policy
+        self.name = name
+        self.meta = policy_meta(policy, name)
+        self.stats: Counter[str] = Counter(served=0, rejected=0, failed=0, busy=0)
+        self.last_error = ""
+        self._meta_frame = encode(self.meta)
+        self._session = session
+        self._owns_session = owns_session
+        self._queue: queue.Queue[tuple[zenoh.Query, float] | None] = queue.Queue(QUEUE_DEPTH)
+        self._lock = threading.Lock()
+        self._worker = threading.Thread(target=self._work, name=f"policy-{name}", daemon=True)
+        self._worker.start()
+        self._meta_q = session.declare_queryable(keys.policy_meta(name), self._on_meta)
+        self._infer_q = session.declare_queryable(keys.policy_infer(name), self._on_infer)
+        self._alive = session.liveliness().declare_token(keys.policy_alive(name))
+
+    # zenoh's threads: never block here.
+    def _on_meta(self, query: zenoh.Query) -> None:
+        with query:
+            query.reply(query.key_expr, self._meta_frame)
+
+    def _on_infer(self, query: zenoh.Query) -> None:
+        try:
+            self._queue.put_nowait((query, time.perf_counter()))
+        except queue.Full:
+            self._count("busy")
+            with query:
+                query.reply_err(encode_error(f"policy server '{self.name}' is busy: retry"))
+
+    # The worker thread: decode, infer, reply.
+    def _work(self) -> None:
+        while (item := self._queue.get()) is not None:
+            query, arrived = item
+            with query:
+                self._answer(query, arrived)
+
+    def _answer(self, query: zenoh.Query, arrived: float) -> None:
+        t0 = time.perf_counter()
+        payload = query.payload
+        try:
+            req = decode_request(payload.to_bytes() if payload is not None else b"", self.meta)
+        except DecodeError as e:
+            self._reject("rejected", f"bad request: {e}")
+            query.reply_err(encode_error(f"bad request: {e}"))
+            return
+        t1 = time.perf_counter()
+        try:
+            out = self.policy.infer(
+                req["obs"], z_mod=req["z_mod"], seed=req["seed"], guide=req["guide"]
+            )
+            t2 = time.perf_counter()
+            timing = {
+                "server_queue_ms": (t0 - arrived) * 1e3,
+                "server_decode_ms": (t1 - t0) * 1e3,
+                "server_infer_ms": (t2 - t1) * 1e3,
+            }
+            frame = encode_reply(req["id"], out, timing, self.meta["fingerprint"])
+        except Exception as e:  # the policy's failure is the client's problem to handle, not ours
+            self._reject("failed", f"policy failed: {type(e).__name__}: {e}")
+            query.reply_err(encode_error(f"policy '{self.name}' failed: {type(e).__name__}: {e}"))
+            return
+        query.reply(query.key_expr, frame)
+        self._count("served")
+
+    def _count(self, what: str) -> None:
+        with self._lock:
+            self.stats[what] += 1
+
+    def _reject(self, what: str, message: str) -> None:
+        with self._lock:
+            self.stats[what] += 1
+            self.last_error = message
+
+    def close(self) -> None:
+        for entity in (self._alive, self._infer_q, self._meta_q):
+            with contextlib.suppress(zenoh.ZError):
+                entity.undeclare()
+        self._queue.put(None)
+        self._worker.join(timeout=5.0)
+        if self._owns_session:
+            self._session.close()
+
+    def __enter__(self) -> PolicyServer:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+
+def serve_policy(
+    policy: Any, listen: str, name: str, cfg: TransportConfig | None = None
+) -> PolicyServer:
+    """Serve `policy` as `policy/{name}/...` on a session listening on `listen`."""
+    cfg = cfg or load_config()
+    try:
+        keys.check_name(name, "policy name")
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    session = open_session(cfg, listen=[listen])
+    try:
+        return PolicyServer(policy, name, session, owns_session=True)
+    except Exception:
+        session.close()
+        raise
+
+
+def policy_name(spec: str) -> str:
+    """A key-safe name for what `--policy` named: a config name or a checkpoint's stem."""
+    stem = Path(spec).stem if ("/" in spec or "." in spec) else spec
+    return re.sub(r"[^A-Za-z0-9_.\-]", "_", stem)[:64] or "policy"
+
+
+def serve_policy_main(
+    policy_spec: str, listen: str | None = None, *, config: str = "default",
+    overrides: list[str] = (), name: str | None = None, seed: int = 0,
+) -> int:
+    """`stack serve-policy`: load the policy, serve it until Ctrl-C (or SIGTERM)."""
+    from stack import policies
+
+    cfg = load_config(config, overrides)
+    listen = listen or cfg.listen[0]
+    choice = policies.choose(policy_spec, policies.SCRIPTED, "serve-policy")
+    if choice.kind in ("scripted", "remote"):
+        raise UserError(
+            f"--policy {policy_spec} cannot be served: the scripted expert needs the twin's "
+            f"ground truth and a remote policy is already served; give a checkpoint or config"
+        )
+    policy = policies.load(choice, scripted_factory=None, seed=seed)
+    server = serve_policy(policy, listen, name or policy_name(policy_spec), cfg)
+    stop = threading.Event()
+    previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    print(
+        f"serving policy '{server.name}' on {listen} (keys policy/{server.name}/infer, "
+        f"/meta); connect with --policy zenoh:{listen}/{server.name}; Ctrl-C stops",
+        flush=True,
+    )
+    try:
+        while not stop.wait(0.5):
+            pass
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        server.close()
+    s = server.stats
+    print(
+        f"stopped: {s['served']} chunks served, {s['rejected']} bad requests rejected, "
+        f"{s['failed']} policy failures, {s['busy']} busy",
+        file=sys.stderr,
+    )
+    return 0
