@@ -1,0 +1,95 @@
+"""All health monitors of one robot, fed one observation per control step.
+
+Streams are named `{cam}/rgb`, `{cam}/depth`, `joints` and `link` (the recording's
+`/health/{stream}` entities). A stream that fails raises one event of its kind, and one
+`sensor_ok` event when it is fully healthy again; in between it stays quiet.
+The observation is read by duck typing (stamp, qpos, qvel, cams[cam].rgb/.rgb_stamp/
+.depth/.depth_stamp: robots.aloha.interface.Observation), so safety/ needs no stack.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from safety import events as ev
+from safety.camera import DepthMonitor, RgbMonitor, StreamMonitor
+from safety.config import SafetyConfig
+from safety.health import HealthState
+from safety.joints import JointMonitor
+from safety.link import LinkMonitor
+
+
+@dataclass
+class HealthReport:
+    streams: dict[str, HealthState]
+    events: list[ev.Event] = field(default_factory=list)
+
+    def rgb(self) -> dict[str, HealthState]:
+        return {k[:-4]: s for k, s in self.streams.items() if k.endswith("/rgb")}
+
+    def depth(self) -> dict[str, HealthState]:
+        return {k[:-6]: s for k, s in self.streams.items() if k.endswith("/depth")}
+
+    def as_dict(self) -> dict[str, dict]:
+        return {k: s.as_dict() for k, s in self.streams.items()}
+
+
+class HealthMonitor:
+    def __init__(
+        self,
+        cfg: SafetyConfig,
+        cams: Sequence[str],
+        depth_cams: Sequence[str],
+        q_lower: np.ndarray,
+        q_upper: np.ndarray,
+        v_max: np.ndarray,
+        joint_names: list[str] | None = None,
+    ) -> None:
+        unknown = [c for c in depth_cams if c not in cams]
+        if unknown:
+            raise ValueError(f"depth camera {unknown[0]} is not among the cameras {list(cams)}")
+        self.cfg = cfg
+        self.cams = list(cams)
+        self.depth_cams = list(depth_cams)
+        self._rgb = {c: RgbMonitor(f"{c}/rgb", cfg.rgb) for c in self.cams}
+        self._depth = {c: DepthMonitor(f"{c}/depth", cfg.depth) for c in self.depth_cams}
+        self._joints = JointMonitor(cfg.joints, q_lower, q_upper, v_max, joint_names)
+        self._link = LinkMonitor(cfg.link)
+        all_joints = list(range(len(self._joints.lower)))
+        self._motion = {c: cfg.motion_joints.get(c, all_joints) for c in self.cams}
+        self._failed: dict[str, float] = {}  # stream -> when it failed
+
+    def update(self, t: float, obs: Any, link: Any | None = None) -> HealthReport:
+        """`t`: the robot clock now (robot.now()); `link`: the backend's LinkHealth."""
+        q = np.asarray(obs.qpos, dtype=np.float64)
+        streams: dict[str, HealthState] = {}
+        for c, mon in self._rgb.items():
+            f = obs.cams.get(c)
+            streams[mon.name] = self._feed(mon, t, f and f.rgb, f and f.rgb_stamp, q, c)
+        for c, mon in self._depth.items():
+            f = obs.cams.get(c)
+            streams[mon.name] = self._feed(mon, t, f and f.depth, f and f.depth_stamp, q, c)
+        streams["joints"] = self._joints.update(obs.stamp, obs.qpos, getattr(obs, "qvel", None))
+        streams["link"] = self._link.update(t, obs.stamp, link)
+        return HealthReport(streams, self._transitions(t, streams))
+
+    def _feed(self, mon: StreamMonitor, t: float, frame: Any, stamp: Any, q: np.ndarray,
+              cam: str) -> HealthState:
+        stamp = float("nan") if stamp is None else float(stamp)
+        q_cam = q[self._motion[cam]] if np.all(np.isfinite(q)) else None
+        return mon.update(t, frame, stamp, q_cam)
+
+    def _transitions(self, t: float, streams: dict[str, HealthState]) -> list[ev.Event]:
+        out = []
+        for name, s in streams.items():
+            if s.failed and name not in self._failed:
+                self._failed[name] = t
+                out.append(ev.Event(t, ev.stream_failed_kind(name, s.cause), f"{name}: {s.reason}"))
+            elif s.ok and name in self._failed:
+                since = self._failed.pop(name)
+                out.append(ev.Event(t, ev.SENSOR_OK, f"{name} healthy after {t - since:.2f} s"))
+        return out
