@@ -17,15 +17,21 @@ among the notes with their largest size, so nothing is hidden and nothing is noi
 from __future__ import annotations
 
 import importlib.util
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
-from typing import Any
+import os
 
-import mujoco
-import numpy as np
-import yourdfpy
+# MuJoCo picks its GL backend when first imported: keep the twin's headless one (EGL) even
+# when this module is the first to import mujoco in a process that renders later.
+os.environ.setdefault("MUJOCO_GL", "egl")
 
-from robots.aloha import description as desc_mod
+from dataclasses import asdict, dataclass, field  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import yourdfpy  # noqa: E402
+
+from robots.aloha import description as desc_mod  # noqa: E402
 
 # Links whose frames both models have (URDF "<side>/<link>", gym-aloha "vx300s_<side>/<link>").
 COMPARED_LINKS = (

@@ -189,8 +189,8 @@ class RealBackend:
         q = np.clip(q, d.lo, d.hi)
         t = self.now()
         prev = self._last_cmd if self._last_cmd is not None else self._measured()
-        # Late steps may move further, up to 4 periods' worth; a long gap restarts from here.
-        elapsed = min(max(t - self._last_cmd_t, self.period), 4 * self.period)
+        # A late step may move further, up to 2 periods' worth (a long gap restarts from here).
+        elapsed = min(max(t - self._last_cmd_t, self.period), 2 * self.period)
         step = self.real.max_step_slack * d.vmax * elapsed
         limited = np.clip(q, prev - step, prev + step)
         if np.any(limited != q):

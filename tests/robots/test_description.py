@@ -21,8 +21,13 @@ D = load_description()
 def test_joint_vector_follows_design_section_4():
     assert D.joint_names == JOINT_NAMES
     assert JOINT_NAMES[:7] == (
-        "left_waist", "left_shoulder", "left_elbow", "left_forearm_roll",
-        "left_wrist_angle", "left_wrist_rotate", "left_gripper",
+        "left_waist",
+        "left_shoulder",
+        "left_elbow",
+        "left_forearm_roll",
+        "left_wrist_angle",
+        "left_wrist_rotate",
+        "left_gripper",
     )
     assert JOINT_NAMES[7:] == tuple(n.replace("left_", "right_") for n in JOINT_NAMES[:7])
     assert list(D.urdf.actuated_joint_names) == list(JOINT_NAMES)
@@ -107,10 +112,16 @@ def test_check_command_rejects_nan_and_shape():
 
 
 def _cfg(**kw):
-    table = dict.fromkeys(("waist", "shoulder", "elbow", "forearm_roll", "wrist_angle",
-                           "wrist_rotate", "gripper"), 1.0)
-    base = dict(home=dict(table, gripper=0.5), amax=dict(table), jmax=dict(table),
-                grippers={"twin": GripperMapConfig("m", 0.021, 0.057)})
+    table = dict.fromkeys(
+        ("waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotate", "gripper"),
+        1.0,
+    )
+    base = dict(
+        home=dict(table, gripper=0.5),
+        amax=dict(table),
+        jmax=dict(table),
+        grippers={"twin": GripperMapConfig("m", 0.021, 0.057)},
+    )
     base.update(kw)
     return DescriptionConfig(**base)
 

@@ -1,0 +1,16 @@
+# The ALOHA's MuJoCo twin (twin/): the same joints, ranges and cameras as the real robot
+# (robots/aloha/description.yaml), on simulated time.
+backend: twin
+control_hz: 50.0
+cameras: [cam_high, cam_left_wrist, cam_right_wrist]
+twin:
+  physics_dt: 0.002        # s; the control period (0.02 s) must be a multiple of it
+  camera:
+    width: 224
+    height: 224
+    rate_hz: 30.0          # ALOHA's cameras run at 30 frames per second
+    depth: true
+  depth_noise:
+    model: camera          # clean | camera (holes, edge noise, quantization) | pseudo
+    params: {}             # twin.depth_noise.DepthNoise fields, e.g. {axial_noise: 0.004}
+  scripted_horizon: 16     # the scripted policy's chunk: 17 targets (t .. t + 16 steps)
