@@ -39,6 +39,7 @@ class Kind:
     value: str  # "none", "required" or "optional"
     default: float | None = None
     fraction: bool = False  # the value must lie in (0, 1]
+    signed: bool = False  # any nonzero value (else it must be > 0)
     help: str = ""
 
 
@@ -63,7 +64,7 @@ KINDS: dict[str, dict[str, Kind]] = {
         "nan": Kind("none", help="chunks of NaN actions"),
     },
     "link": {"drop": Kind("none", help="no readings arrive, commands are lost")},
-    "joints": {"spike": Kind("required", help="a reading off by VALUE rad (once)")},
+    "joints": {"spike": Kind("required", signed=True, help="a reading off by VALUE rad")},
 }
 ONE_SHOT = {("policy", "stall"), ("joints", "spike")}
 
@@ -146,8 +147,8 @@ def parse_fault(spec: str, cameras: Sequence[str] = CAMERAS) -> Fault:
         if k.value == "none":
             raise _bad(spec, f"{domain} fault '{name}' takes no value")
         value = _number(spec, raw, f"{name} value")
-        if value <= 0 or (k.fraction and value > 1):
-            limit = "in (0, 1]" if k.fraction else "> 0"
+        if (value == 0 if k.signed else value <= 0) or (k.fraction and value > 1):
+            limit = "in (0, 1]" if k.fraction else "nonzero" if k.signed else "> 0"
             raise _bad(spec, f"{name} value {value:g} must be {limit}")
     elif k.value == "required":
         raise _bad(spec, f"{domain} fault '{name}' needs a value: {name}=VALUE ({k.help})")
