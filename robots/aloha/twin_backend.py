@@ -241,6 +241,21 @@ class ScriptedPolicy:
         return {"actions": a.astype(np.float32), "routing": []}
 
 
+def task_params_from(task: str, params: Any) -> Any:
+    """The twin task's params object from a mapping of its fields (strictly checked), an
+    object as is, or None for the task's defaults."""
+    if params is None or not isinstance(params, dict):
+        return params
+    import twin
+    from stack import config
+
+    try:
+        cls = twin.tasks.task_class(task).Params
+    except ValueError as e:
+        raise UserError(f"aloha_twin: {e}") from None
+    return config.from_dict(cls, params, f"task '{task}' (twin)") if params else None
+
+
 def kinematics_model(description: AlohaDescription | None = None):
     """The arms + table MuJoCo model built with the description's ranges (no task objects):
     what the executor's IK/collision limits use, and what check.py verifies as built."""

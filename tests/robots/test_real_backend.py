@@ -147,3 +147,13 @@ def test_use_before_connect_is_a_clear_error():
     robot = RealBackend(real_cfg(), driver=FakeDriver())
     with pytest.raises(UserError, match="connect"):
         robot.read()
+
+
+def test_preflight_fails_fast_without_opening_anything():
+    from robots.aloha.backends import preflight
+
+    with pytest.raises(UserError, match="no hardware configured"):
+        preflight(load_robot_config("aloha_real"))
+    with pytest.raises(UserError, match="'robots_missing_sdk' is not installed"):
+        preflight(real_cfg(driver="robots_missing_sdk:Arm", device="x"))
+    preflight(real_cfg(driver="tests.robots.fake_driver:FakeDriver", device="x"))

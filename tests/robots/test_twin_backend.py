@@ -104,3 +104,13 @@ def test_config_errors_are_one_line():
         TwinBackend(RobotConfig(backend="twin"), task="juggle").connect()
     with pytest.raises(UserError, match="connect"):
         TwinBackend(RobotConfig(backend="twin")).read()
+
+
+def test_make_backend_checks_task_params():
+    from robots.aloha.backends import make_backend
+    from robots.aloha.config import load_robot_config
+
+    cfg = load_robot_config("aloha_twin")
+    assert isinstance(make_backend(cfg, "pick_vegetables", {}, seed=2), TwinBackend)
+    with pytest.raises(UserError, match="unknown key 'bogus'"):
+        make_backend(cfg, "pick_vegetables", {"bogus": 1})
