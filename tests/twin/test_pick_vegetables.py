@@ -32,8 +32,8 @@ def test_initial_state_scores_zero(world):
 def test_vegetables_on_the_plate_are_placed_not_grasped(world):
     p = world.task.params
     plate = world.ground_truth()["objects/plate/pose"][:3]
-    _place(world, "cucumber", plate + [0, 0.03, 0.012 + p.cucumber_radius + 0.002])
-    _place(world, "eggplant", plate + [0, -0.03, 0.012 + p.eggplant_radii[2] + 0.002])
+    _place(world, "cucumber", plate + [0, 0.03, p.plate_thickness + p.cucumber_radius + 0.002])
+    _place(world, "eggplant", plate + [0, -0.03, p.plate_thickness + p.eggplant_radii[2] + 0.002])
     world.advance(0.6)
     s = world.score()
     assert s.subgoals["place_cucumber"] and s.subgoals["place_eggplant"]
@@ -83,3 +83,17 @@ def test_expert_solves_one_episode():
     assert expert.plan.max_speed()[list(scene.ARM_INDICES)].max() <= 1.25
     s = run_expert(w)
     assert s.success and s.score == 100.0, s
+
+
+def test_expert_chunks_are_time_indexed():
+    """A chunk asked for later repeats the earlier chunk's overlapping targets: the plan is
+    indexed by time, not by how often the expert is asked."""
+    w = twin.make_world("pick_vegetables", render=None, seed=5)
+    expert = w.expert()
+    expert.reset()
+    first = expert.infer({}, horizon=17, dt=0.02)["actions"]
+    w.set_targets(first[1])
+    w.advance(0.1)  # five control steps later
+    later = expert.infer({}, horizon=17, dt=0.02)["actions"]
+    assert np.allclose(later[:12], first[5:], atol=1e-6)
+    assert np.isfinite(first).all() and not np.allclose(first[0], first[-1])

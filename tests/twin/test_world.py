@@ -2,7 +2,6 @@ import numpy as np
 import pytest
 
 import twin
-from twin.rollout import run_expert
 from twin.tasks.pick_vegetables import PickParams
 
 
@@ -40,10 +39,18 @@ def test_arm_tracks_a_target():
     assert np.abs(w.qpos14() - q).max() < 0.02
 
 
-def _trajectory(seed: int, seconds: float = 1.0) -> np.ndarray:
+def _trajectory(seed: int, steps: int = 50) -> np.ndarray:
+    """Arms swept by seeded random sinusoids, a vegetable dropped onto the tray."""
     w = twin.make_world("pick_vegetables", render=None, seed=seed)
+    rng = np.random.default_rng(seed)
+    amp, freq = rng.uniform(0.1, 0.4, 14), rng.uniform(0.5, 2.0, 14)
+    a = w.task._qadr["cucumber"]
+    w.data.qpos[a + 2] += 0.05
     out = []
-    run_expert(w, duration=seconds, on_step=lambda world: out.append(world.data.qpos.copy()))
+    for k in range(steps):
+        w.set_targets(twin.HOME_Q14 + amp * np.sin(2 * np.pi * freq * 0.02 * k))
+        w.advance(0.02)
+        out.append(w.data.qpos.copy())
     return np.array(out)
 
 
@@ -51,6 +58,7 @@ def test_same_seed_same_trajectory_bit_for_bit():
     a, b = _trajectory(7), _trajectory(7)
     assert a.shape[0] == 50
     assert np.array_equal(a, b)
+    assert np.abs(a[-1] - a[0]).max() > 0.05  # things did move
 
 
 def test_reset_reproduces_and_seeds_differ():

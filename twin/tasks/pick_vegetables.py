@@ -51,6 +51,7 @@ class PickParams:
     # Plate on the table.
     plate_center: tuple[float, float] = (0.0, 0.37)
     plate_radius: float = 0.1
+    plate_thickness: float = 0.012
     plate_rgba: tuple[float, float, float, float] = (0.92, 0.92, 0.9, 1.0)
     # Randomization (uniform, +-): positions in metres, yaw in radians.
     basket_jitter: float = 0.02
@@ -114,8 +115,8 @@ class PickVegetablesTask(Task):
         plate.add_geom(
             name="plate",
             type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[p.plate_radius, 0.006, 0],
-            pos=[0, 0, 0.006],
+            size=[p.plate_radius, p.plate_thickness / 2, 0],
+            pos=[0, 0, p.plate_thickness / 2],
             rgba=list(p.plate_rgba),
         )
         # condim 6: torsional and rolling friction, or the round vegetables roll away on
@@ -181,6 +182,7 @@ class PickVegetablesTask(Task):
             )
         }
         self._fingers = [tuple(gid(n) for n in pair) for pair in scene.FINGER_GEOMS]
+        self._finger_set = {g for pair in self._fingers for g in pair}
         self._body = {v: model.body(v).id for v in VEGETABLES}
         self._qadr = {v: model.jnt_qposadr[model.joint(f"{v}_joint").id] for v in VEGETABLES}
         self._dadr = {v: model.jnt_dofadr[model.joint(f"{v}_joint").id] for v in VEGETABLES}
@@ -216,14 +218,12 @@ class PickVegetablesTask(Task):
 
     # --- scoring ---------------------------------------------------------------------------
     def _contacts(self, data: mujoco.MjData) -> dict[str, set[int]]:
-        touching = {v: set() for v in VEGETABLES}
-        by_geom = {g: v for v, g in self._geom.items()}
-        for c in data.contact[: data.ncon]:
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if g1 in by_geom:
-                touching[by_geom[g1]].add(g2)
-            if g2 in by_geom:
-                touching[by_geom[g2]].add(g1)
+        """For each vegetable, the geoms it touches now."""
+        pairs = data.contact.geom[: data.ncon]
+        touching = {}
+        for veg, g in self._geom.items():
+            a, b = pairs[:, 0], pairs[:, 1]
+            touching[veg] = set(b[a == g].tolist()) | set(a[b == g].tolist())
         return touching
 
     def subgoals_now(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, bool]:
@@ -239,11 +239,10 @@ class PickVegetablesTask(Task):
             free_of_support = not (geoms & self._supports)
             lifted = pos[2] > self._start_z[veg] + p.lift_height
             out[f"grasp_{veg}"] = bool(held and free_of_support and lifted)
-            fingers = {g for f in self._fingers for g in f}
             speed = np.linalg.norm(data.qvel[self._dadr[veg] : self._dadr[veg] + 3])
             out[f"place_{veg}"] = bool(
                 self._plate in geoms
-                and not (geoms & fingers)
+                and not (geoms & self._finger_set)
                 and np.linalg.norm(pos[:2] - plate_xy) < p.plate_radius
                 and speed < p.rest_speed
             )

@@ -46,14 +46,20 @@ class PickVegetablesExpert:
     def reset(self) -> None:
         self.plan = None
 
-    def _pick_and_place(self, arm: int, veg: str, place_xy, radius: float, home: Pose):
+    def _pick_and_place(self, veg: str, place_xy, radius: float, home: Pose):
         gt = self.world.ground_truth()
         pose = gt[f"objects/{veg}/pose"]
         c, yaw = pose[:3], _yaw_of(pose[3:])
         grasp_rot = down_rot(_closing_yaw(yaw, home.rot))
         place_rot = down_rot(_closing_yaw(0.0, home.rot))  # long axis along x on the plate
         at = lambda xy, z, rot: Pose(np.array([xy[0], xy[1], z]), rot)  # noqa: E731
-        place_z = scene_plate_top(gt) + radius + PLACE_CLEARANCE + GRASP_OFFSET
+        place_z = (
+            gt["objects/plate/pose"][2]
+            + self.world.task.params.plate_thickness
+            + radius
+            + PLACE_CLEARANCE
+            + GRASP_OFFSET
+        )
         return (
             [
                 Segment(3.0, at(c[:2], c[2] + APPROACH_HEIGHT, grasp_rot), OPEN),
@@ -81,10 +87,10 @@ class PickVegetablesExpert:
         plate = gt["objects/plate/pose"][:2]
         p = w.task.params
         left_pick, left_place = self._pick_and_place(
-            0, "cucumber", plate + [0.0, 0.03], p.cucumber_radius, homes[0]
+            "cucumber", plate + [0.0, 0.03], p.cucumber_radius, homes[0]
         )
         right_pick, right_place = self._pick_and_place(
-            1, "eggplant", plate + [0.0, -0.03], p.eggplant_radii[2], homes[1]
+            "eggplant", plate + [0.0, -0.03], p.eggplant_radii[2], homes[1]
         )
         left = left_pick + left_place
         t_left_clear = sum(s.duration for s in left[:-1])  # left arm has risen off the plate
@@ -105,7 +111,3 @@ class PickVegetablesExpert:
         if self.plan is None:
             self.plan = self._make_plan()
         return self.plan.end_time
-
-
-def scene_plate_top(gt: dict) -> float:
-    return float(gt["objects/plate/pose"][2]) + 0.012
