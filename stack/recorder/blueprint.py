@@ -1,0 +1,120 @@
+"""The default review layout, saved in every recording as its default blueprint.
+
+Top: what the policy saw (RGB, then depth, per camera). Middle: joints per joint with
+the four pipeline stages overlaid (a tab per arm), the 3D scene, sensor health with
+z_mod and state lanes. Bottom: routing heatmaps, chunk latency and modality share, the
+safety event log, the episode's metadata.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import rerun as rr
+import rerun.blueprint as rrb
+
+from stack.recorder import entities as E
+
+ARM_JOINTS = (
+    "waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotate", "gripper",
+)
+DEFAULT_CAMERAS = ("cam_high", "cam_left_wrist", "cam_right_wrist")
+
+
+def default_joint_names() -> list[str]:
+    return [f"{side}_{j}" for side in ("left", "right") for j in ARM_JOINTS]
+
+
+def build(
+    cameras: Sequence[str] = DEFAULT_CAMERAS, joint_names: Sequence[str] | None = None
+) -> rrb.Blueprint:
+    names = list(joint_names or default_joint_names())
+    return rrb.Blueprint(
+        rrb.Vertical(
+            _camera_row(cameras),
+            rrb.Horizontal(
+                _joint_tabs(names),
+                rrb.Spatial3DView(
+                    name="3D: robot, twin truth, chunk paths",
+                    origin=E.WORLD,
+                    contents=[f"{E.WORLD}/**", f"{E.TWIN}/**"],
+                ),
+                rrb.Vertical(
+                    rrb.TimeSeriesView(
+                        name="sensor health (score) and z_mod",
+                        origin=E.HEALTH,
+                        contents=[f"{E.HEALTH}/**"],
+                        axis_y=rrb.ScalarAxis(range=(-0.05, 1.05), zoom_lock=True),
+                    ),
+                    rrb.StateTimelineView(
+                        name="sensor states and subgoals",
+                        origin="/",
+                        contents=[f"{E.HEALTH}/**", f"{E.SUBGOALS}/**"],
+                    ),
+                ),
+                column_shares=[5, 3, 3],
+            ),
+            rrb.Horizontal(
+                rrb.Tabs(
+                    rrb.TensorView(name="routing: experts [layer x expert]",
+                                   origin=E.ROUTING_EXPERTS),
+                    rrb.TensorView(name="routing: tokens [layer x token]",
+                                   origin=E.ROUTING_TOKENS),
+                    rrb.TensorView(name="chunk [step x joint]", origin=E.CHUNK, contents=[E.CHUNK]),
+                ),
+                rrb.Vertical(
+                    rrb.TimeSeriesView(name="chunk latency (ms)", origin=E.CHUNK_LATENCY),
+                    rrb.TimeSeriesView(
+                        name="tokens to modality experts (share)",
+                        origin=E.ROUTING_MODALITY_SHARE,
+                        axis_y=rrb.ScalarAxis(range=(-0.05, 1.05), zoom_lock=True),
+                    ),
+                ),
+                rrb.TextLogView(name="safety events", origin=E.SAFETY_EVENTS),
+                rrb.Tabs(
+                    rrb.TextDocumentView(name="episode", origin=E.META_CONFIG),
+                    rrb.TextDocumentView(name="summary", origin=E.META_SUMMARY),
+                    *[rrb.Spatial2DView(name=f"policy input {c}", origin=E.policy_input_rgb(c))
+                      for c in cameras],
+                ),
+                column_shares=[3, 3, 4, 3],
+            ),
+            row_shares=[3, 5, 3],
+        ),
+        rrb.TimePanel(timeline=E.SIM_TIME, state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.BlueprintPanel(state="collapsed"),
+        collapse_panels=False,
+    )
+
+
+def _camera_row(cameras: Sequence[str]) -> rrb.Horizontal:
+    views = [rrb.Spatial2DView(name=f"{c} RGB", origin=E.cam_rgb(c)) for c in cameras]
+    views += [rrb.Spatial2DView(name=f"{c} depth", origin=E.cam_depth(c)) for c in cameras]
+    return rrb.Horizontal(*views)
+
+
+def _joint_tabs(names: list[str]) -> rrb.Tabs:
+    """One plot per joint with measured / policy / limited / command overlaid."""
+    half = len(names) // 2
+    arms = [("left arm", range(0, half)), ("right arm", range(half, len(names)))]
+    return rrb.Tabs(
+        *[
+            rrb.Grid(*[_joint_view(names, j) for j in idx], name=arm, grid_columns=4)
+            for arm, idx in arms
+        ]
+    )
+
+
+def _joint_view(names: list[str], j: int) -> rrb.TimeSeriesView:
+    visible = [i == j for i in range(len(names))]
+    return rrb.TimeSeriesView(
+        name=names[j],
+        origin=E.JOINTS,
+        contents=[E.joints(s) for s in E.JOINT_STAGES],
+        overrides={
+            E.joints(s): rr.SeriesLines(names=[s] * len(names), visible_series=visible)
+            for s in E.JOINT_STAGES
+        },
+        plot_legend=rrb.PlotLegend(corner="LeftTop"),
+    )

@@ -1,0 +1,87 @@
+"""The recording's entity paths and timelines (DESIGN.md section 6).
+
+Review layouts, tools and tests read these paths: change them here and only here.
+"""
+
+from __future__ import annotations
+
+# Timelines.
+STEP = "step"  # control step (sequence)
+SIM_TIME = "sim_time"  # seconds: simulated time in the twin, wall time on the real robot
+
+# What the policy saw.
+CAMS = "/cams"
+
+
+def cam_rgb(cam: str) -> str:
+    return f"{CAMS}/{cam}/rgb"
+
+
+def cam_depth(cam: str) -> str:
+    return f"{CAMS}/{cam}/depth"
+
+
+# Joints at every stage of the pipeline, each a named 14-series.
+JOINTS = "/robot/joints"
+JOINT_STAGES = ("measured", "policy", "limited", "command")
+
+
+def joints(stage: str) -> str:
+    return f"{JOINTS}/{stage}"
+
+
+# The policy: each new chunk (a tensor [H+1, 14] with its latency) and its routing.
+POLICY = "/policy"
+CHUNK = "/policy/chunk"
+CHUNK_LATENCY = "/policy/chunk/latency_ms"
+POLICY_INPUT = "/policy/input"  # the resized images the policy was given, per chunk
+ROUTING_EXPERTS = "/policy/routing/experts"  # tensor [layer, expert]: tokens routed
+ROUTING_TOKENS = "/policy/routing/tokens"  # tensor [layer, token]: 0 skipped, 1 + expert id
+ROUTING_MODALITY_SHARE = "/policy/routing/modality_share"  # per layer, share to modality experts
+
+
+def policy_input_rgb(cam: str) -> str:
+    return f"{POLICY_INPUT}/{cam}/rgb"
+
+
+# Health and safety.
+HEALTH = "/health"
+Z_MOD = "/health/z_mod"
+
+
+def health(sensor: str) -> str:
+    """A sensor's score (a series) and its state (a state-timeline lane)."""
+    return f"{HEALTH}/{sensor}"
+
+
+SAFETY_EVENTS = "/safety/events"
+
+# Twin ground truth.
+TWIN = "/twin"
+CLOTH = "/twin/cloth"
+SUBGOALS = "/twin/subgoals"
+
+
+def twin_object(name: str) -> str:
+    return f"{TWIN}/objects/{name}"
+
+
+def subgoal(name: str) -> str:
+    return f"{SUBGOALS}/{name}"
+
+
+# The 3D robot and the chunk's proposed gripper paths.
+WORLD = "/world"
+ROBOT = "/world/robot"
+CHUNK_PATHS = "/world/chunk"
+
+
+def body(name: str) -> str:
+    """One body of the robot scene, posed in the world frame (the hierarchy stays flat)."""
+    return f"{ROBOT}/{name.replace('/', '_')}"
+
+
+# The episode's metadata (static).
+META = "/meta"
+META_CONFIG = "/meta/config"
+META_SUMMARY = "/meta/summary"

@@ -1,0 +1,54 @@
+"""The Rerun recorder: a StepSubscriber that writes every stage of an episode to an .rrd.
+
+The loop calls `on_step`, which only enqueues (see writer.py); everything else happens on
+the writer thread. DESIGN.md section 6 is the recording contract (entities.py).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from stack.recorder import blueprint
+from stack.recorder.provenance import code_revision, package_versions
+from stack.recorder.writer import RecordingWriter, WriterSettings
+from stack.step import StepRecord, StepSubscriber
+
+
+class Recorder(StepSubscriber):
+    """Records an episode to `path` (an .rrd) with the stack's review layout as its default.
+
+    `on_problem(kind, detail)` is called once (from the writer thread) if the recorder has
+    to stop mid-episode, e.g. on a full disk; the episode is not affected.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        settings: WriterSettings | None = None,
+        on_problem: Callable[[str, str], None] | None = None,
+    ) -> None:
+        self.path = Path(path)
+        self.writer = RecordingWriter(self.path, settings, on_problem)
+
+    def start(self, meta: dict[str, Any]) -> None:
+        layout = blueprint.build(
+            meta.get("cameras") or blueprint.DEFAULT_CAMERAS, meta.get("joint_names")
+        )
+        provenance = {
+            "code_revision": meta.get("code_revision") or code_revision(),
+            "packages": meta.get("package_versions") or package_versions(),
+        }
+        self.writer.open(meta, layout, provenance)
+
+    def on_step(self, rec: StepRecord) -> None:
+        self.writer.submit(rec)
+
+    def finish(self, summary: dict[str, Any]) -> None:
+        self.writer.close(summary)
+
+    @property
+    def status(self) -> dict[str, Any]:
+        """{path, seen, written, light, dropped, error}: what the recording holds."""
+        return self.writer.status

@@ -1,0 +1,167 @@
+"""`stack review PATH.rrd [--web] [--port N]`: open a recording in the Rerun viewer.
+
+The layout is the recording's own default blueprint (stack/recorder/blueprint.py). The
+viewer runs as the `rerun` executable that ships with rerun-sdk, with its analytics
+turned off through a private config folder (the user's own Rerun settings are left as
+they are). `--web` serves the web viewer on 127.0.0.1 only, for a headless machine.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from urllib.parse import quote
+
+import rerun_cli
+
+from stack.errors import UserError
+
+RRD_MAGIC = b"RRF"  # every .rrd starts with RRF<version>
+HOST = "127.0.0.1"
+START_TIMEOUT_S = 30.0
+
+
+def review(path: str, web: bool = False, port: int = 9090) -> int:
+    rrd = check_recording(path)
+    exe = viewer_executable()
+    env = viewer_env(exe)
+    if not web:
+        if sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        ):
+            raise UserError("no display to open the viewer on: use `stack review PATH --web` "
+                            "and open the printed URL in a browser")
+        return subprocess.call([exe, str(rrd)], env=env)
+    proc, url = serve_web(rrd, port, exe=exe, env=env)
+    print(f"serving {rrd} at {url}  (Ctrl-C to stop)", flush=True)
+    try:
+        return proc.wait()
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        stop(proc)
+
+
+def serve_web(
+    rrd: Path, port: int, *, exe: str | None = None, env: dict[str, str] | None = None
+) -> tuple[subprocess.Popen, str]:
+    """Start the web viewer for `rrd` on 127.0.0.1:port; returns the process and its URL."""
+    if not 0 < port < 65536:
+        raise UserError(f"--port {port} is not a TCP port: choose one in 1..65535")
+    if not _free(port):
+        raise UserError(f"port {port} on {HOST} is in use: pass another with --port N")
+    grpc = _free_port(avoid=port)
+    cmd = [
+        exe or viewer_executable(), "--serve-web", "--bind", HOST,
+        "--web-viewer-port", str(port), "--port", str(grpc), str(rrd),
+    ]
+    proc = subprocess.Popen(
+        cmd, env=env or viewer_env(cmd[0]), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        start_new_session=True,  # Ctrl-C reaches us; we stop the viewer ourselves
+    )
+    deadline = time.monotonic() + START_TIMEOUT_S
+    while not (_listening(port) and _listening(grpc)):
+        if proc.poll() is not None:
+            err = (proc.stderr.read().decode(errors="replace") if proc.stderr else "").strip()
+            last = err.splitlines()[-1] if err else f"exit status {proc.returncode}"
+            raise UserError(f"the Rerun web viewer did not start: {last}")
+        if time.monotonic() > deadline:
+            stop(proc)
+            raise UserError(f"the Rerun web viewer did not open port {port} within "
+                            f"{START_TIMEOUT_S:.0f} s: try another --port")
+        time.sleep(0.1)
+    url = f"http://{HOST}:{port}/?url=" + quote(f"rerun+http://{HOST}:{grpc}/proxy", safe="")
+    return proc, url
+
+
+def stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def check_recording(path: str) -> Path:
+    p = Path(path)
+    if not p.exists():
+        raise UserError(f"recording {p} does not exist: pass the episode.rrd of a run "
+                        "(runs/<episode>/episode.rrd)")
+    if p.is_dir():
+        found = sorted(p.glob("*.rrd")) or sorted(p.glob("*/episode.rrd"))
+        hint = f", e.g. {found[0]}" if found else ""
+        raise UserError(f"{p} is a folder: pass one .rrd file{hint}")
+    try:
+        with p.open("rb") as f:
+            head = f.read(4)
+    except OSError as e:
+        raise UserError(f"cannot read {p}: {e.strerror}") from None
+    if p.suffix != ".rrd" or not head.startswith(RRD_MAGIC):
+        raise UserError(f"{p} is not a Rerun recording (.rrd): pass an episode.rrd "
+                        "written by `stack run`")
+    return p
+
+
+def viewer_executable() -> str:
+    exe = Path(rerun_cli.__file__).with_name("rerun")
+    if not exe.exists():
+        raise UserError(f"the Rerun viewer executable is missing ({exe}): "
+                        "reinstall rerun-sdk (pip install --force-reinstall rerun-sdk)")
+    return str(exe)
+
+
+def viewer_env(exe: str | None = None) -> dict[str, str]:
+    """The environment for the viewer: analytics off via a private Rerun config folder.
+
+    `rerun analytics disable` is run once against that folder, so the settings file is
+    written by Rerun itself in the format it reads.
+    """
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "core-vla-stack"
+    config = base / "rerun-config"
+    env = {**os.environ, "XDG_CONFIG_HOME": str(config)}
+    settings = config / "rerun" / "analytics.json"
+    try:
+        enabled = json.loads(settings.read_text()).get("analytics_enabled", True)
+    except (OSError, ValueError):
+        enabled = True
+    if enabled is not False:
+        try:
+            config.mkdir(parents=True, exist_ok=True)
+            subprocess.run([exe or viewer_executable(), "analytics", "disable"], env=env,
+                           capture_output=True, timeout=30, check=True)
+        except (OSError, subprocess.SubprocessError) as e:
+            raise UserError(f"cannot turn the viewer's analytics off in {config} ({e}): "
+                            "set XDG_CACHE_HOME to a writable folder") from None
+    return env
+
+
+def _listening(port: int) -> bool:
+    with socket.socket() as s:
+        s.settimeout(0.2)
+        return s.connect_ex((HOST, port)) == 0
+
+
+def _free(port: int) -> bool:
+    with socket.socket() as s:
+        try:
+            s.bind((HOST, port))
+        except OSError:
+            return False
+    return True
+
+
+def _free_port(avoid: int) -> int:
+    while True:
+        with socket.socket() as s:
+            s.bind((HOST, 0))
+            port = s.getsockname()[1]
+        if port != avoid:
+            return port
