@@ -14,6 +14,7 @@ from typing import Any
 from stack import policies
 from stack.episode import EpisodeParts, run_episode
 from stack.errors import UserError
+from stack.faults import FaultPlan
 from stack.progress import EpisodeProgress
 from stack.run_config import RunConfig, load_run_config
 from stack.supervision import Supervision
@@ -54,7 +55,7 @@ def prepare(
 ) -> RunContext:
     cfg = load_run_config(robot, task, overrides)
     choice = policies.choose(policy, cfg.task.default_policy, cfg.task.name)
-    parsed = parse_faults(faults)
+    parsed = parse_faults(faults, cfg.robot.cameras)
     from stack.robot_factory import check_backend
 
     check_backend(cfg.robot, realtime=realtime)  # aloha_real without hardware fails here
@@ -64,12 +65,13 @@ def prepare(
     return ctx
 
 
-def parse_faults(specs: list[str]) -> list[Any]:
-    if not specs:
-        return []
-    from stack.faults import parse_fault
+def parse_faults(specs: list[str], cameras: list[str]) -> list[str]:
+    """Check the fault specs now; each episode builds its own seeded FaultPlan from them."""
+    if specs:
+        from stack.faults import parse_faults as parse
 
-    return [parse_fault(s) for s in specs]
+        parse(specs, cameras)
+    return list(specs)
 
 
 def run_one(
@@ -78,10 +80,16 @@ def run_one(
     from stack.robot_factory import make_backend
 
     cfg = ctx.cfg
-    robot = make_backend(cfg.robot, cfg.task, seed=seed, realtime=ctx.realtime)
+    robot = make_backend(cfg.robot, cfg.task, seed=seed, source=cfg.sources["task"])
     try:
         robot.connect()
+        plan = FaultPlan(ctx.faults, seed=seed, cameras=cfg.robot.cameras)
+        sensor_hook = hasattr(robot, "add_fault")
+        for injector in plan.camera_injectors() if sensor_hook else []:
+            robot.add_fault(injector)
+        robot = plan.wrap_robot(robot, with_cameras=not sensor_hook)
         policy = ctx.policy if ctx.policy is not None else robot.scripted_policy()
+        policy = plan.wrap_policy(policy, clock=robot.now, realtime=ctx.realtime)
         desc = robot.description
         dt = 1.0 / cfg.robot.control_hz
         from stack.executor import Executor
@@ -100,7 +108,7 @@ def run_one(
             "joint_names": list(desc.joint_names),
             "cameras": list(desc.cameras),
             "model": robot.kinematics_model(),
-            "faults": [str(f) for f in ctx.faults],
+            "faults": list(ctx.faults),
         }
         if record and out_dir is not None:
             from stack.recorder import Recorder

@@ -93,9 +93,9 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
                     getattr(policy, "image_size", None),
                     getattr(policy, "cameras", None),
                 )
-                guide = (
-                    ex.guide(step, delay) if getattr(policy, "supports_guidance", False) else None
-                )
+                guide = ex.begin_request(step, delay)
+                if not getattr(policy, "supports_guidance", False):
+                    guide = None
                 inference.submit(Request(step, pin, z_mod, call_seed(seed, step), guide))
                 if chunk is None:  # a zero-delay chunk is usable at once
                     chunk = inference.poll(step)

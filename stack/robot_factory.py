@@ -1,0 +1,37 @@
+"""The robot a run talks to, from its config: the twin backend or the real one."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from robots.aloha.config import RobotConfig
+from stack.errors import UserError
+from stack.run_config import TaskConfig, task_params
+
+
+def check_backend(cfg: RobotConfig, *, realtime: bool) -> None:
+    """Fail fast, before anything is written: the real robot must be reachable."""
+    if cfg.backend == "real":
+        from robots.aloha.real_backend import RealBackend
+
+        robot = RealBackend(cfg)
+        try:
+            robot.connect()
+        finally:
+            robot.close()
+
+
+def make_backend(cfg: RobotConfig, task: TaskConfig, *, seed: int, source: str = "") -> Any:
+    if cfg.backend == "twin":
+        import twin.tasks
+        from robots.aloha.twin_backend import TwinBackend
+
+        try:
+            params_cls = twin.tasks.task_class(task.name).Params
+        except ValueError as e:
+            raise UserError(f"task '{task.name}' has no twin: {e}") from None
+        params = task_params(params_cls, task, source or f"configs/tasks/{task.name}.yaml")
+        return TwinBackend(cfg, task.name, params, seed=seed)
+    from robots.aloha.real_backend import RealBackend
+
+    return RealBackend(cfg)
