@@ -27,7 +27,7 @@ limits:
     table_geoms: [table]
     min_distance: 0.03   # m
     detection_distance: 0.10
-    gain: 0.85
+    gain: 0.5            # share of the gap above min_distance that may close per step
   ee:
     frames: [left/gripper_link, right/gripper_link]
     position_cost: 1.0

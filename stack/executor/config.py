@@ -64,7 +64,7 @@ class CollisionConfig:
     table_geoms: list[str] = field(default_factory=lambda: ["table"])
     min_distance: float = 0.03  # m, the margin the arms keep
     detection_distance: float = 0.10  # m, constraints switch on inside this distance
-    gain: float = 0.85  # fraction of the remaining gap that may close per step
+    gain: float = 0.5  # fraction of the remaining gap that may close per step
 
     def __post_init__(self) -> None:
         groups = {"left_arm", "right_arm", "table"}

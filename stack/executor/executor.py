@@ -219,7 +219,9 @@ class Executor:
             self.limits.reset(self._command)
         else:
             self.limits.step(target, self._limited, joints=not from_chunk)
-            self.smoother.step(self._limited, self._command)
+            if not self.smoother.step(self._limited, self._command):
+                detail = f"ruckig failed ({self.smoother.error}): braked this step"
+                events.append(SafetyEvent(t, "smoothing_fallback", detail))
         active = self.limits.collision_active
         if active and not self._collision_was_active:
             events.append(

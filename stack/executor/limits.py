@@ -28,6 +28,8 @@ import qpsolvers
 from stack.executor.config import LimitsConfig
 from stack.executor.robot import ARM, ARM_JOINTS, GRIPPERS, SIDES, JointLimits
 
+_SLIDE_OR_HINGE = (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE))
+
 
 def _find_one(names: list[str], suffixes: tuple[str, ...], what: str) -> int:
     hits = [i for i, n in enumerate(names) if n.endswith(suffixes)]
@@ -78,11 +80,7 @@ class LimitsFilter:
         for j in range(m.njnt):
             if j in arm_jnt:
                 continue
-            kind = m.jnt_type[j]
-            if m.jnt_limited[j] and kind in (
-                mujoco.mjtJoint.mjJNT_SLIDE,
-                mujoco.mjtJoint.mjJNT_HINGE,
-            ):
+            if m.jnt_limited[j] and int(m.jnt_type[j]) in _SLIDE_OR_HINGE:
                 r = m.jnt_range[j]
                 self.q[m.jnt_qposadr[j]] = r[0] if abs(r[0]) > abs(r[1]) else r[1]  # open
             m.jnt_limited[j] = 0
@@ -148,6 +146,7 @@ class LimitsFilter:
             self.tasks = [*self.frames, self.posture]
             self.posture.set_cost(cfg.ee.posture_cost)
         self._target = self.q.copy()
+        self._hessian = np.eye(len(self.vadr))
         self._grip = np.zeros(2)
         self.nearest = math.nan  # distance of the nearest collision pair in range (m), or NaN
         self.collision_active = False  # the collision limit cut this step
@@ -177,7 +176,6 @@ class LimitsFilter:
         if dq is None:  # only reachable from outside the ranges: head back inside, bounded
             back = np.clip(q_arm, self.lo_arm, self.hi_arm) - q_arm
             dq = np.clip(back, -self.arm_step, self.arm_step)
-            self.nearest, self.collision_active = math.nan, False
         q_arm += dq
         self.q[self.qadr] = q_arm
         g = self._grip
@@ -209,8 +207,8 @@ class LimitsFilter:
         if not live.any():
             return None
         col = self.cfg.collision
-        h = c.h[live]
-        self.nearest = float(col.min_distance + max(h.min(), 0.0) * self.dt / col.gain)
+        h = c.h[live] * self.dt  # mink 1.3 states this bound per second; the QP is per step
+        self.nearest = float(col.min_distance + max(h.min(), 0.0) / col.gain)
         return np.ascontiguousarray(c.G[live][:, self.vadr]), h
 
     def _solve_posture(self, target_arm: np.ndarray) -> np.ndarray | None:
@@ -225,8 +223,7 @@ class LimitsFilter:
             return np.clip(want, lower, upper)
         G, h = rows
         w = self.cfg.posture_cost**2
-        n = len(want)
-        H = np.eye(n) * (w + self.cfg.damping)
+        H = self._hessian * (w + self.cfg.damping)
         bupper = np.concatenate([upper, h])
         blower = np.concatenate([lower, np.full(len(h), -1e30)])
         x, _, flag, _ = daqp.solve(H, -w * want, G, bupper, blower, np.zeros(len(bupper), np.int32))
@@ -245,6 +242,8 @@ class LimitsFilter:
         problem = mink.build_ik(
             self.configuration, self.tasks, self.dt, self.cfg.damping, self.limits, self.constraints
         )
+        if self.collision is not None:  # per second in mink 1.3, per step in the QP
+            problem.h[-self.collision.max_num_contacts :] *= self.dt
         result = qpsolvers.solve_problem(problem, solver="daqp")
         if not result.found:
             return None
@@ -256,7 +255,7 @@ class LimitsFilter:
             self.collision_active = bool(np.any(G[live] @ result.x >= h[live] - 1e-9))
             col = self.cfg.collision
             self.nearest = (
-                float(col.min_distance + max(h[live].min(), 0.0) * self.dt / col.gain)
+                float(col.min_distance + max(h[live].min(), 0.0) / col.gain)
                 if live.any()
                 else math.nan
             )

@@ -46,17 +46,41 @@ class Smoother:
         self.inp.target_velocity = np.zeros(self.n)
 
     def step(self, target: np.ndarray, out: np.ndarray) -> bool:
-        """Write the next command into `out`; False (out = last position) when ruckig fails."""
+        """Write the next command into `out`. Should ruckig fail to synchronize the joints
+        (a numerical corner, e.g. a joint exactly at its velocity bound), the step is
+        planned per joint instead; failing that the arms brake this step (False, the reason
+        in `error`), and if even that fails `out` holds the last position (False)."""
         if not self.holding:
             self.inp.target_position = target
-        result = self.otg.update(self.inp, self.out)
-        if result not in (ruckig.Result.Working, ruckig.Result.Finished):
-            self.error = result.name
+        if self._update():
+            out[:] = self.out.new_position
+            self.out.pass_to_input(self.inp)
+            return True
+        self.inp.synchronization = ruckig.Synchronization.No
+        ok = self._update()
+        self.inp.synchronization = ruckig.Synchronization.Time
+        braked = False
+        if not ok:  # brake: the velocity interface toward rest always has a solution
+            self.inp.control_interface = ruckig.ControlInterface.Velocity
+            ok = braked = self._update()
+            self.hold(self.holding)
+        if not ok:
             out[:] = self.inp.current_position
             return False
         out[:] = self.out.new_position
         self.out.pass_to_input(self.inp)
-        return True
+        return not braked
+
+    def _update(self) -> bool:
+        try:
+            result = self.otg.update(self.inp, self.out)
+        except ruckig.RuckigError as e:
+            self.error = next((ln for ln in str(e).splitlines() if ln.strip()), "ruckig error")
+            return False
+        if result in (ruckig.Result.Working, ruckig.Result.Finished):
+            return True
+        self.error = result.name
+        return False
 
     @property
     def position(self) -> np.ndarray:
