@@ -159,6 +159,7 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
         "limit_violations": audit.violations,
         "non_finite_commands": audit.non_finite,
         "max_speed_ratio": round(audit.max_speed_ratio, 4),
+        "command_digest": audit.digest,
         "recording": parts.meta.get("recording"),
     }
     for s in subs:

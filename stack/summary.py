@@ -7,6 +7,7 @@ measurement, not the guard's own opinion of itself.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import tempfile
@@ -36,9 +37,16 @@ class CommandAudit(StepSubscriber):
         self.non_finite = 0
         self.max_speed_ratio = 0.0
         self._prev: np.ndarray | None = None
+        self._digest = hashlib.sha256()
+
+    @property
+    def digest(self) -> str:
+        """A fingerprint of every command sent: equal digests, identical episodes."""
+        return self._digest.hexdigest()[:16]
 
     def on_step(self, rec: StepRecord) -> None:
         q = rec.q_command
+        self._digest.update(np.ascontiguousarray(q, dtype=np.float64).tobytes())
         bad = False
         if not np.all(np.isfinite(q)):
             self.non_finite += 1

@@ -1,0 +1,85 @@
+"""`stack run` end to end on a short episode: the output contract of DESIGN.md section 5."""
+
+import json
+
+import pytest
+
+from stack.cli import main
+
+SUMMARY_KEYS = {
+    "robot",
+    "task",
+    "policy",
+    "seed",
+    "success",
+    "score",
+    "subgoals",
+    "steps",
+    "sim_time_s",
+    "wall_time_s",
+    "depth_available_fraction",
+    "z_mod_switches",
+    "safety_events",
+    "limit_violations",
+    "recording",
+}
+FAST = ["--set", "robot.twin.camera.width=64", "--set", "robot.twin.camera.height=64"]
+
+
+@pytest.mark.parametrize("task", ["fold", "pick_vegetables"])
+def test_run_writes_summary_and_recording(task, tmp_path, capsys):
+    out = tmp_path / "runs"
+    argv = [
+        "run",
+        "--robot",
+        "aloha_twin",
+        "--task",
+        task,
+        "--seed",
+        "3",
+        "--out",
+        str(out),
+        "--set",
+        "task.episode_s=0.5",
+        *FAST,
+    ]
+    assert main(argv) == 0
+    (episode,) = list(out.iterdir())
+    summary = json.loads((episode / "summary.json").read_text())
+    assert set(summary) >= SUMMARY_KEYS
+    assert summary["task"] == task and summary["seed"] == 3
+    assert summary["steps"] == 25 and summary["limit_violations"] == 0
+    assert summary["policy"] == "scripted" and "no trained checkpoint" in summary["policy_note"]
+    assert (episode / "episode.rrd").stat().st_size > 0
+    table = capsys.readouterr().out
+    assert episode.name in table and "success" in table
+
+
+def test_same_seed_same_commands(tmp_path):
+    """Determinism: two runs of one seed send the same commands (sim clock)."""
+    runs = []
+    for i in range(2):
+        out = tmp_path / f"r{i}"
+        assert (
+            main(
+                [
+                    "run",
+                    "--robot",
+                    "aloha_twin",
+                    "--task",
+                    "pick_vegetables",
+                    "--seed",
+                    "5",
+                    "--out",
+                    str(out),
+                    "--set",
+                    "task.episode_s=0.6",
+                    *FAST,
+                ]
+            )
+            == 0
+        )
+        (episode,) = list(out.iterdir())
+        runs.append(json.loads((episode / "summary.json").read_text()))
+    keys = ("command_digest", "score", "steps", "safety_events")
+    assert [runs[0][k] for k in keys] == [runs[1][k] for k in keys]
