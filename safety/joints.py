@@ -31,42 +31,46 @@ class JointMonitor:
         if np.any(~np.isfinite(self.v_max)) or np.any(self.v_max <= 0):
             raise ValueError("joint velocity limits must be finite and > 0")
         self.names = names or [f"joint {i}" for i in range(n)]
+        self._lo = self.lower - cfg.range_margin
+        self._hi = self.upper + cfg.range_margin
+        self._jump = cfg.jump_factor * self.v_max
         self._q: np.ndarray | None = None  # last plausible reading
         self._stamp = math.nan
 
     def update(self, stamp: float, qpos: np.ndarray, qvel: np.ndarray | None = None) -> HealthState:
+        # The healthy path is a handful of vector operations; reasons are built on failure.
         q = np.asarray(qpos, dtype=np.float64)
         if q.shape != self.lower.shape:
             return failed("implausible", f"joint reading of shape {q.shape}, "
                           f"expected {self.lower.shape}")
-        if not np.all(np.isfinite(q)):
+        if not np.isfinite(q).all():
             return failed("implausible", f"non-finite position of {self._which(~np.isfinite(q))}")
-        if qvel is not None and not np.all(np.isfinite(qvel)):
-            return failed("implausible",
-                          f"non-finite velocity of {self._which(~np.isfinite(qvel))}")
-        m = self.cfg.range_margin
-        out = (q < self.lower - m) | (q > self.upper + m)
+        v = None if qvel is None else np.asarray(qvel, dtype=np.float64)
+        if v is not None and not np.isfinite(v).all():
+            return failed("implausible", f"non-finite velocity of {self._which(~np.isfinite(v))}")
+        out = (q < self._lo) | (q > self._hi)
         if out.any():
             i = int(np.argmax(out))
             return failed("implausible", f"{self.names[i]} at {q[i]:.3f}, outside its range "
-                          f"[{self.lower[i]:.3f}, {self.upper[i]:.3f}] by more than {m:g}")
-        if qvel is not None:
-            ratio = np.abs(np.asarray(qvel, dtype=np.float64)) / self.v_max
+                          f"[{self.lower[i]:.3f}, {self.upper[i]:.3f}] by more than "
+                          f"{self.cfg.range_margin:g}")
+        if v is not None:
+            ratio = np.abs(v) / self.v_max
             if ratio.max() > self.cfg.velocity_factor:
                 i = int(np.argmax(ratio))
-                return failed("implausible", f"{self.names[i]} velocity {qvel[i]:.3f}, "
+                return failed("implausible", f"{self.names[i]} velocity {v[i]:.3f}, "
                               f"{ratio[i]:.1f}x its limit")
         state = OK
         if self._q is not None and stamp > self._stamp:
             dt = stamp - self._stamp
             step = np.abs(q - self._q)
-            bound = self.cfg.jump_factor * self.v_max * dt + self.cfg.jump_slack
-            ratio = step / bound
+            ratio = step / (self._jump * dt + self.cfg.jump_slack)
             i = int(np.argmax(ratio))
-            state = check("implausible", f"{self.names[i]} jumped {step[i]:.3f} in {dt:.3f} s:",
-                          float(ratio[i]), 0.5, 1.0, "x the bound")
-            if state.failed:
-                return state  # not accepted as the new reference
+            if ratio[i] > 0.5:
+                state = check("implausible", f"{self.names[i]} moved {step[i]:.3f} in {dt:.3f} s, "
+                              "a share of what a motor can do of", float(ratio[i]), 0.5, 1.0)
+                if state.failed:
+                    return state  # not accepted as the new reference
         if self._q is None or stamp > self._stamp:
             self._q, self._stamp = q.copy(), stamp
         return state

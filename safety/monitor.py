@@ -9,6 +9,7 @@ The observation is read by duck typing (stamp, qpos, qvel, cams[cam].rgb/.rgb_st
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -60,12 +61,14 @@ class HealthMonitor:
         self._joints = JointMonitor(cfg.joints, q_lower, q_upper, v_max, joint_names)
         self._link = LinkMonitor(cfg.link)
         all_joints = list(range(len(self._joints.lower)))
-        self._motion = {c: cfg.motion_joints.get(c, all_joints) for c in self.cams}
+        self._motion = {c: _index(cfg.motion_joints.get(c, all_joints)) for c in self.cams}
         self._failed: dict[str, float] = {}  # stream -> when it failed
 
     def update(self, t: float, obs: Any, link: Any | None = None) -> HealthReport:
         """`t`: the robot clock now (robot.now()); `link`: the backend's LinkHealth."""
         q = np.asarray(obs.qpos, dtype=np.float64)
+        if q.shape != self._joints.lower.shape or not np.isfinite(q).all():
+            q = None  # no motion to judge frozen images by (the joint monitor says why)
         streams: dict[str, HealthState] = {}
         for c, mon in self._rgb.items():
             f = obs.cams.get(c)
@@ -77,11 +80,10 @@ class HealthMonitor:
         streams["link"] = self._link.update(t, obs.stamp, link)
         return HealthReport(streams, self._transitions(t, streams))
 
-    def _feed(self, mon: StreamMonitor, t: float, frame: Any, stamp: Any, q: np.ndarray,
-              cam: str) -> HealthState:
-        stamp = float("nan") if stamp is None else float(stamp)
-        q_cam = q[self._motion[cam]] if np.all(np.isfinite(q)) else None
-        return mon.update(t, frame, stamp, q_cam)
+    def _feed(self, mon: StreamMonitor, t: float, frame: Any, stamp: Any,
+              q: np.ndarray | None, cam: str) -> HealthState:
+        stamp = math.nan if stamp is None else float(stamp)
+        return mon.update(t, frame, stamp, None if q is None else q[self._motion[cam]])
 
     def _transitions(self, t: float, streams: dict[str, HealthState]) -> list[ev.Event]:
         out = []
@@ -93,3 +95,10 @@ class HealthMonitor:
                 since = self._failed.pop(name)
                 out.append(ev.Event(t, ev.SENSOR_OK, f"{name} healthy after {t - since:.2f} s"))
         return out
+
+
+def _index(joints: list[int]) -> slice | np.ndarray:
+    """A slice when the joints are contiguous (the usual case: one arm, both arms)."""
+    if joints == list(range(joints[0], joints[-1] + 1)):
+        return slice(joints[0], joints[-1] + 1)
+    return np.asarray(joints)
