@@ -141,9 +141,18 @@ class CartesianPlanner:
         n = max(1, round(max(t.end for t in tracks) / self.sample_dt))
         step = self.sample_dt / self.iterations
         samples = [q14.copy()]
+        previous, settled = None, False
         for k in range(1, n + 1):
             t = k * self.sample_dt
             targets = [track.at(t) for track in tracks]
+            key = np.concatenate([pose.parameters() for pose, _ in targets])
+            if settled and np.array_equal(key, previous):
+                # Both arms hold still and IK has converged: nothing to solve.
+                samples.append(samples[-1].copy())
+                for gi, (_, grip) in zip(scene.GRIPPER_INDICES, targets, strict=True):
+                    samples[-1][gi] = grip
+                continue
+            previous = key
             for task, (pose, _) in zip(self.tcp_tasks, targets, strict=True):
                 task.set_target(pose)
             for _ in range(self.iterations):
@@ -156,6 +165,7 @@ class CartesianPlanner:
                     limits=self.limits,
                 )
                 self.config.integrate_inplace(v, step)
+            settled = float(np.abs(v).max()) * step < 1e-5
             q = self.config.q[self.joints.qpos].copy()
             for gi, (_, grip) in zip(scene.GRIPPER_INDICES, targets, strict=True):
                 q[gi] = grip

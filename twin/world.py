@@ -38,6 +38,7 @@ class World:
         self._renderer: CameraRenderer | None = None  # created on first render()
         self.task.bind(self.model, self.data)
         self.seed = seed
+        self.episode = -1  # counts resets: an expert replans when it changes
         self.reset(seed)
 
     # --- episode -------------------------------------------------------------------------
@@ -45,6 +46,7 @@ class World:
         """Arms at home, task objects randomized from `seed`; same seed -> same episode."""
         if seed is not None:
             self.seed = int(seed)
+        self.episode += 1
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         self.joints.set_q14(m, d, scene.HOME_Q14)

@@ -97,3 +97,15 @@ def test_expert_chunks_are_time_indexed():
     later = expert.infer({}, horizon=17, dt=0.02)["actions"]
     assert np.allclose(later[:12], first[5:], atol=1e-6)
     assert np.isfinite(first).all() and not np.allclose(first[0], first[-1])
+
+
+def test_expert_replans_after_a_world_reset():
+    w = twin.make_world("pick_vegetables", render=None, seed=5)
+    expert = w.expert()
+    expert.infer({}, horizon=17, dt=0.02)
+    before = expert.plan
+    w.reset(6)  # the vegetables move; nobody tells the expert
+    expert.infer({}, horizon=17, dt=0.02)
+    assert expert.plan is not before
+    # Over the cucumber, about to descend: a different place, so a different arm pose.
+    assert np.abs(expert.plan.at(3.0) - before.at(3.0)).max() > 0.01

@@ -59,6 +59,9 @@ class FoldMotion:
     arc_slack: float = 0.01  # the arc's radius dips this much below half the depth
     retreat_height: float = 0.12
     max_joint_speed: float = 1.5  # rad/s, arm joints, in the plan
+    # Direction of each gripper's link y axis (the closing axis): +1 along the fold
+    # direction, -1 against it; (left, right).
+    closing_sign: tuple[float, float] = (1.0, -1.0)
 
     @property
     def duration(self) -> float:
@@ -206,7 +209,7 @@ class FoldExpert:
         paths = []
         # Left arm: the second vertex from the low-x corner; right arm: from the high-x one.
         for (start_pos, start_rot), i, sign in zip(
-            starts, (1, len(near) - 2), (1.0, -1.0), strict=True
+            starts, (1, len(near) - 2), m.closing_sign, strict=True
         ):
             rot = down_rot(sign * fold[:2])  # link y along the fold direction: across the edge
             g = np.array([near[i, 0], near[i, 1], z0 + m.pinch_height])

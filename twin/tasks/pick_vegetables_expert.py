@@ -42,9 +42,16 @@ class PickVegetablesExpert:
         self.world = world
         self.planner = CartesianPlanner(joint_ranges=world.joint_ranges)
         self.plan: JointTrajectory | None = None
+        self._episode = world.episode
 
     def reset(self) -> None:
         self.plan = None
+
+    def _current_plan(self) -> JointTrajectory:
+        # Replan after a world reset even if nobody called reset() on the expert.
+        if self.plan is None or self._episode != self.world.episode:
+            self.plan, self._episode = self._make_plan(), self.world.episode
+        return self.plan
 
     def _pick_and_place(self, veg: str, place_xy, radius: float, home: Pose):
         gt = self.world.ground_truth()
@@ -100,14 +107,10 @@ class PickVegetablesExpert:
         return self.planner.plan(q0, (left, right), t0=w.time)
 
     def infer(self, obs: dict | None = None, horizon: int = 17, dt: float = 0.02) -> dict:
-        if self.plan is None:
-            self.plan = self._make_plan()
         t = self.world.time + dt * np.arange(horizon)
-        return {"actions": self.plan.at(t).astype(np.float32)}
+        return {"actions": self._current_plan().at(t).astype(np.float32)}
 
     @property
     def end_time(self) -> float:
         """Sim time at which the plan is complete (plans on first call)."""
-        if self.plan is None:
-            self.plan = self._make_plan()
-        return self.plan.end_time
+        return self._current_plan().end_time
