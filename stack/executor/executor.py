@@ -32,6 +32,7 @@ from stack.executor.limits import LimitsFilter
 from stack.executor.robot import ARM_JOINTS, SIDES, JointLimits, check_limits
 from stack.executor.schedule import ChunkSchedule, LatencyModel
 from stack.executor.smoothing import Smoother
+from stack.executor.stats import ExecutorStats
 from stack.step import SafetyEvent
 
 JOINT_NAMES = [f"{s} {n}" for s in SIDES for n in (*ARM_JOINTS, "gripper")]
@@ -94,6 +95,8 @@ class Executor:
         self.holding = False
         self._collision_was_active = False
         self._ready = False
+        self._active_chunk = None
+        self.stats = ExecutorStats(control_dt)
 
     # -- episode ---------------------------------------------------------------------
 
@@ -115,6 +118,8 @@ class Executor:
         self.smoother.reset(self._hold_pose)
         self.guard.reset(self._hold_pose)
         self._command[:] = self._hold_pose
+        self._active_chunk = None
+        self.stats.reset(self._hold_pose)
         self._ready = True
 
     # -- chunks ----------------------------------------------------------------------
@@ -239,6 +244,9 @@ class Executor:
         self.guard.accept(self._command)
         newest = self.blender.buffer.newest_active(step)
         left = max(newest.last_step - step, 0) if newest is not None else 0
+        seam = newest is not None and newest is not self._active_chunk
+        self._active_chunk = newest
+        self.stats.update(target, self._command, seam, not verdict.ok)
         return ExecStep(
             target.copy(),
             self._limited.copy(),
