@@ -94,10 +94,15 @@ class RemotePolicy:
                 f"within {self.timeout_s:.3g} s"
             ) from None
         if reply.err is not None:
+            message = decode_error(reply.err.payload.to_bytes())
+            if message is None:  # not the server's: zenoh's own "Timeout" at the deadline
+                self.stats["timeout"] += 1
+                raise PolicyTimeout(
+                    f"no chunk from policy server '{self.name}' at {self.endpoint} "
+                    f"within {self.timeout_s:.3g} s"
+                )
             self.stats["error"] += 1
-            raise RemotePolicyError(
-                f"policy server '{self.name}': {decode_error(reply.err.payload.to_bytes())}"
-            )
+            raise RemotePolicyError(f"policy server '{self.name}': {message}")
         try:
             out = decode_reply(reply.ok.payload.to_bytes(), self.meta, request_id)
         except DecodeError as e:
@@ -167,7 +172,8 @@ def _ask_meta(
     # The link may still be coming up right after open: ask again until the deadline.
     while not metas and time.monotonic() < deadline:
         left = max(0.05, deadline - time.monotonic())
-        for reply in session.get(selector, timeout=min(left, 1.0)):
+        replies = session.get(selector, target=zenoh.QueryTarget.ALL, timeout=min(left, 1.0))
+        for reply in replies:
             if reply.ok is None:
                 continue
             try:

@@ -31,8 +31,13 @@ SEED_RANGE = (0, 2**63)
 # -- meta -------------------------------------------------------------------------------
 
 
-def policy_meta(policy: Any, name: str) -> dict[str, Any]:
-    """The served policy's description, read from the policy face."""
+def policy_meta(policy: Any, name: str, identity: str = "") -> dict[str, Any]:
+    """The served policy's description, read from the policy face.
+
+    Its fingerprint covers the description, `identity` (what the server loaded, e.g. a
+    checkpoint's hash) and the policy's own `fingerprint` attribute if it has one, so
+    a restarted server with the same weights is the same policy and any other is not.
+    """
     meta = {
         "v": VERSION,
         "name": name,
@@ -45,8 +50,9 @@ def policy_meta(policy: Any, name: str) -> dict[str, Any]:
         "capacity_ratio": _plain(getattr(policy, "capacity_ratio", None)),
     }
     # Lets a client notice that the server came back with a different policy.
+    own = str(getattr(policy, "fingerprint", ""))
     meta["fingerprint"] = hashlib.sha256(
-        json.dumps(meta, sort_keys=True).encode()
+        json.dumps([meta, identity, own], sort_keys=True).encode()
     ).hexdigest()[:16]
     return meta
 
@@ -167,13 +173,14 @@ def encode_error(message: str) -> bytes:
     return encode({"v": VERSION, "error": message[:500]})
 
 
-def decode_error(data: bytes) -> str:
+def decode_error(data: bytes) -> str | None:
+    """The server's error message, or None when the error is not one of ours."""
     try:
         tree = decode(data)
-        msg = tree.get("error") if isinstance(tree, dict) else None
     except DecodeError:
-        msg = None
-    return msg if isinstance(msg, str) else "the server sent an unreadable error"
+        return None
+    msg = tree.get("error") if isinstance(tree, dict) else None
+    return msg if isinstance(msg, str) else None
 
 
 # -- helpers ----------------------------------------------------------------------------

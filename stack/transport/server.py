@@ -13,6 +13,7 @@ with an error reply naming the problem, and counted; the server carries on.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import queue
 import re
 import signal
@@ -42,11 +43,14 @@ QUEUE_DEPTH = 8  # queries waiting for the worker; beyond that a client is told 
 class PolicyServer:
     """A policy served on an open session until `close()`."""
 
-    def __init__(self, policy: Any, name: str, session: zenoh.Session, *, owns_session: bool):
+    def __init__(
+        self, policy: Any, name: str, session: zenoh.Session, *, owns_session: bool,
+        identity: str = "",
+    ):
         keys.check_name(name, "policy name")
         self.policy = policy
         self.name = name
-        self.meta = policy_meta(policy, name)
+        self.meta = policy_meta(policy, name, identity)
         self.stats: Counter[str] = Counter(served=0, rejected=0, failed=0, busy=0)
         self.last_error = ""
         self._meta_frame = encode(self.meta)
@@ -56,14 +60,15 @@ class PolicyServer:
         self._lock = threading.Lock()
         self._worker = threading.Thread(target=self._work, name=f"policy-{name}", daemon=True)
         self._worker.start()
-        self._meta_q = session.declare_queryable(keys.policy_meta(name), self._on_meta)
-        self._infer_q = session.declare_queryable(keys.policy_infer(name), self._on_infer)
+        self._meta_key, self._infer_key = keys.policy_meta(name), keys.policy_infer(name)
+        self._meta_q = session.declare_queryable(self._meta_key, self._on_meta)
+        self._infer_q = session.declare_queryable(self._infer_key, self._on_infer)
         self._alive = session.liveliness().declare_token(keys.policy_alive(name))
 
     # zenoh's threads: never block here.
     def _on_meta(self, query: zenoh.Query) -> None:
         with query:
-            query.reply(query.key_expr, self._meta_frame)
+            query.reply(self._meta_key, self._meta_frame)  # its own key, not the query's *
 
     def _on_infer(self, query: zenoh.Query) -> None:
         try:
@@ -105,7 +110,7 @@ class PolicyServer:
             self._reject("failed", f"policy failed: {type(e).__name__}: {e}")
             query.reply_err(encode_error(f"policy '{self.name}' failed: {type(e).__name__}: {e}"))
             return
-        query.reply(query.key_expr, frame)
+        query.reply(self._infer_key, frame)
         self._count("served")
 
     def _count(self, what: str) -> None:
@@ -134,9 +139,12 @@ class PolicyServer:
 
 
 def serve_policy(
-    policy: Any, listen: str, name: str, cfg: TransportConfig | None = None
+    policy: Any, listen: str, name: str, cfg: TransportConfig | None = None, identity: str = ""
 ) -> PolicyServer:
-    """Serve `policy` as `policy/{name}/...` on a session listening on `listen`."""
+    """Serve `policy` as `policy/{name}/...` on a session listening on `listen`.
+
+    `identity` names what was loaded (see `policy_meta`): clients refuse chunks from a
+    server that came back with a different identity."""
     cfg = cfg or load_config()
     try:
         keys.check_name(name, "policy name")
@@ -144,7 +152,7 @@ def serve_policy(
         raise UserError(str(e)) from None
     session = open_session(cfg, listen=[listen])
     try:
-        return PolicyServer(policy, name, session, owns_session=True)
+        return PolicyServer(policy, name, session, owns_session=True, identity=identity)
     except Exception:
         session.close()
         raise
@@ -154,6 +162,21 @@ def policy_name(spec: str) -> str:
     """A key-safe name for what `--policy` named: a config name or a checkpoint's stem."""
     stem = Path(spec).stem if ("/" in spec or "." in spec) else spec
     return re.sub(r"[^A-Za-z0-9_.\-]", "_", stem)[:64] or "policy"
+
+
+def _identity(choice: Any, seed: int) -> str:
+    """A checkpoint is what its files hold; a config name at a seed is its random init."""
+    if choice.kind != "checkpoint":
+        return f"{choice.kind}:{choice.spec}:seed={seed}"
+    path = Path(choice.spec)
+    files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
+    h = hashlib.sha256()
+    for f in files:
+        h.update(f.name.encode())
+        with f.open("rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+    return f"checkpoint:{h.hexdigest()}"
 
 
 def serve_policy_main(
@@ -172,7 +195,9 @@ def serve_policy_main(
             f"ground truth and a remote policy is already served; give a checkpoint or config"
         )
     policy = policies.load(choice, scripted_factory=None, seed=seed)
-    server = serve_policy(policy, listen, name or policy_name(policy_spec), cfg)
+    server = serve_policy(
+        policy, listen, name or policy_name(policy_spec), cfg, identity=_identity(choice, seed)
+    )
     stop = threading.Event()
     previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
     print(

@@ -28,6 +28,7 @@ class ToyPolicy:
             np.float32
         )
         self.name = f"toy{weights_seed}"
+        self.fingerprint = f"toy-weights-{weights_seed}"
 
     def infer(self, obs, z_mod=1, seed=0, guide=None):
         feats = np.zeros(len(CAMERAS) * 4, np.float32)
