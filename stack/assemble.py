@@ -7,6 +7,7 @@ builds the per-episode parts (the twin is re-seeded per episode) and runs it.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -75,7 +76,13 @@ def parse_faults(specs: list[str], cameras: list[str]) -> list[str]:
 
 
 def run_one(
-    ctx: RunContext, seed: int, out_dir: Path | None, *, record: bool, progress_desc: str | None
+    ctx: RunContext,
+    seed: int,
+    out_dir: Path | None,
+    *,
+    record: bool,
+    progress_desc: str | None,
+    subscribers: Sequence[Any] = (),
 ) -> dict[str, Any]:
     from stack.robot_factory import make_backend
 
@@ -96,7 +103,7 @@ def run_one(
 
         executor = Executor(cfg.executor, desc, robot.kinematics_model(), control_dt=dt)
         max_steps = round(cfg.task.episode_s / dt)
-        subscribers: list[Any] = []
+        subscribers = list(subscribers)
         meta = {
             "robot": ctx.cfg.robot_name,
             "task": cfg.task.name,

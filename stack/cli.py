@@ -109,6 +109,47 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(handler=_eval)
 
+    p = sub.add_parser("demos", help="scripted demonstrations from the twin, as a dataset")
+    p.add_argument("--robot", default="aloha_twin", help="robot config name (a twin)")
+    p.add_argument("--task", required=True, help="task name (configs/tasks)")
+    p.add_argument("--episodes", type=_positive_int, required=True, help="seeds to run")
+    p.add_argument("--seed", type=_seed, default=0, help="first seed (then seed+1, ...)")
+    p.add_argument("--out", required=True, help="dataset folder (resumes where it stopped)")
+    p.add_argument(
+        "--image-size",
+        type=_positive_int,
+        default=96,
+        help="frames are stored letterboxed to this size (the policy's)",
+    )
+    p.add_argument(
+        "--depth-noise",
+        choices=("clean", "camera", "pseudo"),
+        default="pseudo",
+        help="depth model to train on (default: pseudo, as in the paper)",
+    )
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help="episodes in parallel over processes",
+    )
+    p.add_argument(
+        "--stride",
+        type=_positive_int,
+        default=2,
+        help="keep camera frames every N control steps (actions at every step)",
+    )
+    p.add_argument("--keep-failed", action="store_true", help="also keep failed episodes")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config key by its dotted path",
+    )
+    p.set_defaults(handler=_demos)
+
     p = sub.add_parser("check-robot", help="compare the robot's URDF with the twin's MJCF")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(handler=_check_robot)
@@ -139,6 +180,12 @@ def _eval(args: argparse.Namespace) -> int:
     from stack.commands.evaluate import eval_command
 
     return eval_command(args)
+
+
+def _demos(args: argparse.Namespace) -> int:
+    from stack.commands.demos import demos_command
+
+    return demos_command(args)
 
 
 def _check_robot(args: argparse.Namespace) -> int:

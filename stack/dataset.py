@@ -3,13 +3,15 @@
     DIR/dataset.json                 format, version, task, cameras, image_size, fps, ...
     DIR/episodes/s<seed>/meta.json   written last: an episode without it is incomplete
     DIR/episodes/s<seed>/<name>.npy  one array per stream, memory-mappable:
-        rgb     uint8   [T, n_cams, S, S, 3]   what the policy would see (letterboxed)
-        depth   uint16  [T, n_cams, S, S]      millimetres under the training noise model, 0 = none
-        state   float32 [T, 14]                measured joints (stack units: rad, gripper [0,1])
-        action  float32 [T, 14]                the command sent at that step (after the executor)
-        target  float32 [T, 14]                the expert's blended target (before limits)
+        frame_step int32  [F]                    the control step of each stored frame
+        rgb        uint8  [F, n_cams, S, S, 3]   what the policy would see (letterboxed)
+        depth      uint16 [F, n_cams, S, S]      millimetres, training noise model, 0 = none
+        state      float32 [F, 14]               measured joints (rad, gripper [0,1])
+        action     float32 [T, 14]               the command sent at every step (after the executor)
+        target     float32 [T, 14]               the expert's blended target (before limits)
 
-Training reads `action[t : t + H + 1]` as the chunk for the observation at t, so a
+Frames are kept every `stride` control steps (`dataset.json`), actions at every step.
+Training reads `action[k : k + H + 1]` as the chunk for the frame at step k, so a
 dataset trains without re-rendering. Version 1; a loader refuses other versions.
 """
 
@@ -30,7 +32,7 @@ from stack.summary import write_json_atomic
 
 FORMAT = "core-vla-stack/demos"
 VERSION = 1
-STREAMS = ("rgb", "depth", "state", "action", "target")
+STREAMS = ("frame_step", "rgb", "depth", "state", "action", "target")
 
 
 @dataclass
@@ -44,6 +46,7 @@ class DatasetInfo:
     fps: float
     depth_noise: str
     robot: str
+    stride: int
 
     @staticmethod
     def read(root: Path) -> DatasetInfo:
@@ -92,15 +95,25 @@ class DemoWriter(StepSubscriber):
     """Collects one episode's frames at the policy's resolution and writes them at the end."""
 
     def __init__(
-        self, root: Path, seed: int, cameras: list[str], image_size: int, keep_failed: bool = False
+        self,
+        root: Path,
+        seed: int,
+        cameras: list[str],
+        image_size: int,
+        stride: int = 1,
+        keep_failed: bool = False,
     ) -> None:
         self.dir = episode_dir(root, seed)
         self.seed, self.cameras, self.size = seed, cameras, image_size
-        self.keep_failed = keep_failed
+        self.stride, self.keep_failed = stride, keep_failed
         self.frames: dict[str, list[np.ndarray]] = {k: [] for k in STREAMS}
         self.kept = False
 
     def on_step(self, rec: StepRecord) -> None:
+        self.frames["action"].append(rec.q_command.astype(np.float32))
+        self.frames["target"].append(rec.q_policy.astype(np.float32))
+        if rec.step % self.stride:
+            return
         rgb, depth = [], []
         for cam in self.cameras:
             f = rec.obs.cams[cam]
@@ -111,8 +124,7 @@ class DemoWriter(StepSubscriber):
         self.frames["rgb"].append(np.stack(rgb))
         self.frames["depth"].append(np.stack(depth))
         self.frames["state"].append(rec.q_measured.astype(np.float32))
-        self.frames["action"].append(rec.q_command.astype(np.float32))
-        self.frames["target"].append(rec.q_policy.astype(np.float32))
+        self.frames["frame_step"].append(np.int32(rec.step))
 
     def finish(self, summary: dict[str, Any]) -> None:
         if not summary["success"] and not self.keep_failed:

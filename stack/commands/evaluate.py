@@ -8,34 +8,24 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing as mp
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 from stack import assemble
 from stack.commands.run import check_writable, episode_dir
+from stack.parallel import run_seeds
 from stack.progress import bar
 from stack.stats import mean_interval, wilson_interval
 from stack.summary import write_json_atomic
 
-_worker_ctx: assemble.RunContext | None = None
 
-
-def _init_worker(kwargs: dict[str, Any]) -> None:
-    global _worker_ctx
-    import torch
-
-    torch.set_num_threads(1)  # one core per worker process
-    _worker_ctx = assemble.prepare(**kwargs)
-
-
-def _run_seed(seed: int, out_dir: str | None) -> dict[str, Any]:
-    assert _worker_ctx is not None
-    path = Path(out_dir) if out_dir else None
-    summary = assemble.run_one(_worker_ctx, seed, path, record=path is not None, progress_desc=None)
+def eval_episode(root: str | None, ctx: assemble.RunContext, seed: int) -> dict[str, Any]:
+    """One evaluation episode; with `root`, its recording and summary are kept too."""
+    path = episode_dir(Path(root), ctx.task_name, seed) if root else None
+    summary = assemble.run_one(ctx, seed, path, record=path is not None, progress_desc=None)
     if path is not None:
         write_json_atomic(path / "summary.json", summary)
     return summary
@@ -56,30 +46,15 @@ def eval_command(args: argparse.Namespace) -> int:
     check_writable(root)
     seeds = [args.seed + i for i in range(args.episodes)]
     workers = min(args.workers or os.cpu_count() or 1, len(seeds))
-    out_dirs = {s: str(episode_dir(root, ctx.task_name, s)) if args.record else None for s in seeds}
+    fn = partial(eval_episode, str(root) if args.record else None)
 
     t0 = time.monotonic()
     results: dict[int, dict[str, Any]] = {}
     progress = bar(len(seeds), f"eval {ctx.task_name} ({ctx.policy_label})", "episode")
-    if workers == 1:
-        global _worker_ctx
-        _worker_ctx = ctx
-        for s in seeds:
-            results[s] = _run_seed(s, out_dirs[s])
-            progress.update(1)
-            progress.set_postfix_str(_running(results))
-    else:
-        with ProcessPoolExecutor(
-            workers,
-            mp_context=mp.get_context("spawn"),
-            initializer=_init_worker,
-            initargs=(kwargs,),
-        ) as pool:
-            futures = {pool.submit(_run_seed, s, out_dirs[s]): s for s in seeds}
-            for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()
-                progress.update(1)
-                progress.set_postfix_str(_running(results))
+    for seed, summary in run_seeds(ctx, kwargs, seeds, fn, workers):
+        results[seed] = summary
+        progress.update(1)
+        progress.set_postfix_str(_running(results))
     progress.close()
 
     report = summarize(ctx, [results[s] for s in seeds], args, time.monotonic() - t0)

@@ -1,0 +1,98 @@
+"""`stack demos`: scripted-expert episodes from the twin, written as a training dataset.
+
+The episodes run through the same loop as any policy (executor included), so the
+dataset's actions are commands the robot can follow. Depth is rendered under the
+training noise model (pseudo-depth by default, as the paper trains on Depth-Anything
+depth and deploys on a depth camera). Resumable: seeds already written are skipped.
+Only successful episodes are kept, unless `--keep-failed`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+from stack import assemble
+from stack.commands.run import check_writable
+from stack.dataset import FORMAT, VERSION, DatasetInfo, DemoWriter, complete_episodes, episode_dir
+from stack.errors import UserError
+from stack.parallel import run_seeds
+from stack.progress import bar
+
+
+def demo_episode(
+    root: str, size: int, keep_failed: bool, ctx: assemble.RunContext, seed: int
+) -> dict[str, Any]:
+    writer = DemoWriter(Path(root), seed, list(ctx.cfg.robot.cameras), size, keep_failed)
+    summary = assemble.run_one(
+        ctx, seed, None, record=False, progress_desc=None, subscribers=[writer]
+    )
+    return {
+        "seed": seed,
+        "success": summary["success"],
+        "kept": writer.kept,
+        "score": summary["score"],
+    }
+
+
+def demos_command(args: argparse.Namespace) -> int:
+    overrides = [f"robot.twin.depth_noise.model={args.depth_noise}", *args.overrides]
+    kwargs = dict(
+        robot=args.robot,
+        task=args.task,
+        policy="scripted",
+        faults=[],
+        overrides=overrides,
+        depth=True,
+        realtime=False,
+    )
+    ctx = assemble.prepare(**kwargs)
+    root = Path(args.out)
+    check_writable(root)
+    info = DatasetInfo(
+        FORMAT,
+        VERSION,
+        ctx.task_name,
+        ctx.cfg.task.prompt,
+        list(ctx.cfg.robot.cameras),
+        args.image_size,
+        ctx.cfg.robot.control_hz,
+        args.depth_noise,
+        args.robot,
+        args.stride,
+    )
+    if (root / "dataset.json").exists():
+        old = DatasetInfo.read(root)
+        if old != info:
+            raise UserError(
+                f"{root} holds a different dataset ({old.task}, {old.image_size} px, "
+                f"{old.depth_noise} depth): pick another --out"
+            )
+    info.write(root)
+
+    have = len(complete_episodes(root))
+    seeds = [
+        s
+        for s in range(args.seed, args.seed + args.episodes)
+        if not (episode_dir(root, s) / "meta.json").exists()
+    ]
+    fn = partial(demo_episode, str(root), args.image_size, args.stride, args.keep_failed)
+    progress = bar(len(seeds), f"demos {ctx.task_name}", "episode")
+    kept = failed = 0
+    for _seed, r in run_seeds(ctx, kwargs, seeds, fn, args.workers):
+        kept += r["kept"]
+        failed += not r["success"]
+        progress.update(1)
+        progress.set_postfix_str(f"kept {kept}, failed {failed}")
+    progress.close()
+    total = len(complete_episodes(root))
+    print(
+        f"{root}: {total} episodes ({have} already there, {kept} new, {failed} failed and "
+        f"{'kept' if args.keep_failed else 'skipped'}) of {ctx.task_name} at "
+        f"{args.image_size} px, {args.depth_noise} depth"
+    )
+    sys.stdout.flush()
+    return 0
