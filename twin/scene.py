@@ -151,9 +151,9 @@ def _add_environment(spec: mujoco.MjSpec) -> None:
 
 def _add_cameras(spec: mujoco.MjSpec) -> None:
     # cam_high: the ALOHA head camera, on the top frame behind the workspace, looking down.
-    pos, target = (0.0, 0.05, 0.78), (0.0, 0.55, 0.0)
+    pos, target = (0.0, 0.15, 0.62), (0.0, 0.55, 0.0)
     spec.worldbody.add_camera(
-        name="cam_high", pos=list(pos), xyaxes=_look_at_xyaxes(pos, target), fovy=62.0
+        name="cam_high", pos=list(pos), xyaxes=_look_at_xyaxes(pos, target), fovy=58.0
     )
     # Wrist cameras: on top of each gripper link (it turns with wrist_rotate), looking forward
     # and down at the fingers, wide field of view as the ALOHA's wrist cameras.

@@ -56,6 +56,8 @@ class FoldMotion:
     grasp_open: float = scene.GRIPPER_OPEN
     release_height: float = 0.02
     release_offset: float = -0.02  # along the fold direction, from the far edge
+    lay_forward: float = 0.0  # while opening, the pinch point moves on along the fold
+    lay_height: float = 0.02  # and down to this height above the table
     arc_slack: float = 0.01  # the arc's radius dips this much below half the depth
     retreat_height: float = 0.12
     max_joint_speed: float = 1.5  # rad/s, arm joints, in the plan
@@ -217,6 +219,8 @@ class FoldExpert:
             centre = g + fold * depth / 2
             release = g + fold * (depth + m.release_offset)
             release[2] = z0 + m.release_height
+            lay = release + fold * m.lay_forward
+            lay[2] = z0 + m.lay_height
             hover = g + [0.0, 0.0, m.hover - m.pinch_height]
             path = _ArmPath(start_pos, scene.GRIPPER_OPEN, rot)
             path.start_rot = start_rot
@@ -228,8 +232,8 @@ class FoldExpert:
                 .to(m.hold_s)
                 .to(m.carry_s, release, arc=(centre, fold, m.arc_slack))
                 .to(m.lay_s)
-                .to(m.open_s, grip=m.grasp_open)
-                .to(m.retreat_s, release + [0.0, 0.0, m.retreat_height])
+                .to(m.open_s, lay, grip=m.grasp_open)
+                .to(m.retreat_s, lay + [0.0, 0.0, m.retreat_height])
                 .to(m.rest_s)
             )
             paths.append(path)
