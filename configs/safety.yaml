@@ -28,8 +28,10 @@ depth:
   frozen_diff: 1.0e-5          # metres
   min_range_m: 0.05
   max_range_m: 4.0
-  valid_ok: 0.85               # share of valid pixels (finite, > 0, in range)
-  valid_failed: 0.6
+  valid:                       # share of valid pixels (finite, > 0, in range): [ok, failed]
+    "*": [0.7, 0.5]            # the head camera: 0.84-0.87 in the twin
+    cam_left_wrist: [0.25, 0.12]   # wrist cameras see their own fingers, too near to
+    cam_right_wrist: [0.25, 0.12]  # read: 0.33-0.52 in the twin
   out_of_range_ok: 0.05
   out_of_range_failed: 0.2
   inf_failed: 0.01

@@ -128,10 +128,11 @@ class RgbMonitor(StreamMonitor):
 
 
 class DepthMonitor(StreamMonitor):
-    def __init__(self, name: str, cfg: DepthConfig) -> None:
+    def __init__(self, name: str, cfg: DepthConfig, cam: str = "*") -> None:
         super().__init__(name, cfg)
         self.frozen_diff = cfg.frozen_diff
         self.depth_cfg = cfg
+        self.valid_ok, self.valid_failed = cfg.valid_bounds(cam)
 
     def _grade_frame(self, frame: np.ndarray) -> tuple[HealthState, np.ndarray | None]:
         c = self.depth_cfg
@@ -140,7 +141,8 @@ class DepthMonitor(StreamMonitor):
                           f"{frame.dtype}, expected H x W float metres"), None
         s = frames.depth_stats(frame, c.min_range_m, c.max_range_m, c.subsample)
         grades = [
-            check("holes", "share of valid depth pixels", s.valid, c.valid_ok, c.valid_failed),
+            check("holes", "share of valid depth pixels", s.valid, self.valid_ok,
+                  self.valid_failed),
             check("range", "share of depth readings out of range", s.out_of_range,
                   c.out_of_range_ok, c.out_of_range_failed),
             check("nonfinite", "share of Inf depth pixels", s.inf, 0.0, c.inf_failed),

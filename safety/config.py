@@ -64,8 +64,13 @@ class DepthConfig(StreamConfig):
     frozen_diff: float = 1e-5  # mean |difference| (m) below which two depth frames are equal
     min_range_m: float = 0.05  # readings nearer than this are out of range
     max_range_m: float = 4.0  # ... and farther than this
-    valid_ok: float = 0.85  # share of valid pixels (finite, > 0, in range) that is healthy
-    valid_failed: float = 0.6  # ... below this share depth is unusable
+    # Share of valid pixels (finite, > 0, in range): (healthy at or above, failed below),
+    # per camera, "*" for the others. A wrist camera sees its own fingers, nearer than the
+    # sensor's range, so its natural share is much lower (about 0.33-0.5 in the twin,
+    # against 0.84-0.87 for the head camera).
+    valid: dict[str, tuple[float, float]] = field(default_factory=lambda: {
+        "*": (0.7, 0.5), "cam_left_wrist": (0.25, 0.12), "cam_right_wrist": (0.25, 0.12),
+    })
     out_of_range_ok: float = 0.05  # share of readings outside the range that is healthy
     out_of_range_failed: float = 0.2
     inf_failed: float = 0.01  # share of +-Inf pixels (NaN and 0 mean "no reading": not counted)
@@ -76,12 +81,19 @@ class DepthConfig(StreamConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         _ordered("depth", "min_range_m", self.min_range_m, "max_range_m", self.max_range_m)
-        _ordered("depth", "valid_failed", self.valid_failed, "valid_ok", self.valid_ok)
+        if "*" not in self.valid:
+            raise ValueError('depth.valid needs a "*" entry for the cameras not named')
+        for cam, (ok, fail) in self.valid.items():
+            _ordered("depth", f"valid.{cam} failed bound", fail, "its ok bound", ok)
         _ordered("depth", "out_of_range_ok", self.out_of_range_ok,
                  "out_of_range_failed", self.out_of_range_failed)
         _ordered("depth", "noise_ok_m", self.noise_ok_m, "noise_failed_m", self.noise_failed_m)
         if self.subsample < 1:
             raise ValueError(f"depth.subsample must be >= 1, got {self.subsample}")
+
+    def valid_bounds(self, cam: str) -> tuple[float, float]:
+        """(ok, failed) bounds of the valid-pixel share for camera `cam`."""
+        return self.valid.get(cam, self.valid["*"])
 
 
 @dataclass

@@ -57,7 +57,7 @@ class HealthMonitor:
         self.cams = list(cams)
         self.depth_cams = list(depth_cams)
         self._rgb = {c: RgbMonitor(f"{c}/rgb", cfg.rgb) for c in self.cams}
-        self._depth = {c: DepthMonitor(f"{c}/depth", cfg.depth) for c in self.depth_cams}
+        self._depth = {c: DepthMonitor(f"{c}/depth", cfg.depth, c) for c in self.depth_cams}
         self._joints = JointMonitor(cfg.joints, q_lower, q_upper, v_max, joint_names)
         self._link = LinkMonitor(cfg.link)
         all_joints = list(range(len(self._joints.lower)))

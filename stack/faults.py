@@ -54,7 +54,7 @@ KINDS: dict[str, dict[str, Kind]] = {
     "depth": {
         **_CAMERA_COMMON,
         "noise": Kind("required", help="additive Gaussian depth noise, sigma VALUE m"),
-        "holes": Kind("optional", 0.5, fraction=True, help="zeroed patches covering VALUE"),
+        "holes": Kind("optional", 0.8, fraction=True, help="zeroed patches covering VALUE"),
         "nan": Kind("optional", 1.0, fraction=True, help="NaN on a share VALUE of pixels"),
         "range": Kind("optional", 1000.0, help="readings x VALUE (wrong unit): out of range"),
     },

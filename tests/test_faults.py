@@ -24,7 +24,7 @@ from stack.faults_camera import injector
     ("policy:stall=1.5@4.0", ("policy", None, "stall", 1.5, 4.0, math.inf)),
     ("policy:nan@5.0", ("policy", None, "nan", None, 5.0, math.inf)),
     ("link:drop@6.0-6.5", ("link", None, "drop", None, 6.0, 6.5)),
-    ("depth:cam_high:holes@1", ("depth", "cam_high", "holes", 0.5, 1.0, math.inf)),
+    ("depth:cam_high:holes@1", ("depth", "cam_high", "holes", 0.8, 1.0, math.inf)),
     ("depth:cam_high:range@1", ("depth", "cam_high", "range", 1000.0, 1.0, math.inf)),
     ("depth:*:flicker=0.2@1-3", ("depth", "*", "flicker", 0.2, 1.0, 3.0)),
     ("policy:slow=0.2@0-9", ("policy", None, "slow", 0.2, 0.0, 9.0)),

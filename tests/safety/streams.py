@@ -4,7 +4,8 @@ A bimanual robot moves smoothly (sinusoids well inside the joint and speed limit
 three 30 Hz cameras read at the 50 Hz control rate see a textured scene with a bright
 block whose place follows the arm joints that move that camera, plus sensor noise;
 the depth cameras see a table plane and a nearer block, with physical-camera noise
-(about 1 mm) and a few per cent of holes. Frames carry the stamp of their capture.
+(about 1 mm) and a few per cent of holes; the wrist cameras have no reading on the lower
+62 % of the image (their own fingers, too near), as in the twin. Frames carry the stamp of their capture.
 Faults come from the real injectors (stack.faults_camera), at the sensor boundary.
 """
 
@@ -79,6 +80,8 @@ class Rig:
             depth += self.depth_noise[k]
         if self.holes is not None:
             depth[self.holes[k]] = 0.0
+        if cam != "cam_high":  # a wrist camera's own fingers: nearer than the sensor reads
+            depth[int(0.62 * self.size):] = 0.0
         rgb.flags.writeable = depth.flags.writeable = False  # as the twin's frames
         self._frames[cam] = (tick, rgb, depth)
         return rgb, depth
