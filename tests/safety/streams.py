@@ -5,7 +5,8 @@ three 30 Hz cameras read at the 50 Hz control rate see a textured scene with a b
 block whose place follows the arm joints that move that camera, plus sensor noise;
 the depth cameras see a table plane and a nearer block, with physical-camera noise
 (about 1 mm) and a few per cent of holes; the wrist cameras have no reading on the lower
-62 % of the image (their own fingers, too near), as in the twin. Frames carry the stamp of their capture.
+62 % of the image (their own fingers, too near), as in the twin. Frames carry the stamp
+of their capture.
 Faults come from the real injectors (stack.faults_camera), at the sensor boundary.
 """
 

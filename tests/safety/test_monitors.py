@@ -57,7 +57,8 @@ def test_still_noise_free_scene_is_not_a_frozen_camera():
 
 
 @pytest.mark.parametrize("spec", [
-    "depth:cam_high:drop", "depth:cam_left_wrist:holes=0.9", "depth:cam_high:holes=0.5", "depth:*:nan",
+    "depth:cam_high:drop", "depth:cam_left_wrist:holes=0.9", "depth:cam_high:holes=0.5",
+    "depth:*:nan",
     "depth:cam_right_wrist:range", "depth:cam_high:noise=0.05", "depth:cam_high:flicker=0.2",
     "depth:cam_high:delay=0.3", "depth:*:nan=0.5",
 ])
