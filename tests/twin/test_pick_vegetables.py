@@ -16,10 +16,7 @@ def world():
 
 
 def _place(world, veg, xyz, yaw=0.0):
-    a = world.task._qadr[veg]
-    world.data.qpos[a : a + 3] = xyz
-    world.data.qpos[a + 3 : a + 7] = [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]
-    world.data.qvel[world.task._dadr[veg] : world.task._dadr[veg] + 6] = 0
+    world.task.set_vegetable_pose(world.data, veg, xyz, yaw)
 
 
 def test_initial_state_scores_zero(world):

@@ -44,8 +44,8 @@ def _trajectory(seed: int, steps: int = 50) -> np.ndarray:
     w = twin.make_world("pick_vegetables", render=None, seed=seed)
     rng = np.random.default_rng(seed)
     amp, freq = rng.uniform(0.1, 0.4, 14), rng.uniform(0.5, 2.0, 14)
-    a = w.task._qadr["cucumber"]
-    w.data.qpos[a + 2] += 0.05
+    pos = w.ground_truth()["objects/cucumber/pose"][:3]
+    w.task.set_vegetable_pose(w.data, "cucumber", pos + [0, 0, 0.05])
     out = []
     for k in range(steps):
         w.set_targets(twin.HOME_Q14 + amp * np.sin(2 * np.pi * freq * 0.02 * k))

@@ -208,13 +208,19 @@ class PickVegetablesTask(Task):
         ):
             x = bx + side * half_x + u(p.vegetable_jitter)
             y = by + u(p.vegetable_jitter)
-            yaw = u(p.vegetable_yaw_jitter)
-            a = self._qadr[veg]
-            data.qpos[a : a + 3] = [x, y, p.tray_height + z]
-            data.qpos[a + 3 : a + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
-            data.qvel[self._dadr[veg] : self._dadr[veg] + 6] = 0.0
+            self.set_vegetable_pose(data, veg, (x, y, p.tray_height + z), u(p.vegetable_yaw_jitter))
             self._start_z[veg] = p.tray_height + z
         self._latched = dict.fromkeys(SUBGOALS, False)
+
+    def set_vegetable_pose(self, data: mujoco.MjData, veg: str, pos, yaw: float = 0.0) -> None:
+        """Put a vegetable at `pos` (m), long axis at `yaw` (rad) about the vertical, at rest
+        (to construct states; call mj_forward or advance afterwards)."""
+        if veg not in VEGETABLES:
+            raise ValueError(f"unknown vegetable {veg!r}: use one of {VEGETABLES}")
+        a, v = self._qadr[veg], self._dadr[veg]
+        data.qpos[a : a + 3] = pos
+        data.qpos[a + 3 : a + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+        data.qvel[v : v + 6] = 0.0
 
     # --- scoring ---------------------------------------------------------------------------
     def _contacts(self, data: mujoco.MjData) -> dict[str, set[int]]:
