@@ -252,6 +252,10 @@ def _urdf_joints(robot: yourdfpy.URDF) -> list[str]:
     return out
 
 
+def _common_joints(robot: yourdfpy.URDF, m: _Model) -> list[str]:
+    return [n for n in _urdf_joints(robot) if n in m.joints]
+
+
 # ---- the checks -------------------------------------------------------------------------------
 
 
@@ -325,7 +329,7 @@ def _check_axes(robot: yourdfpy.URDF, m: _Model, rep: CheckReport, tol: Toleranc
     mujoco.mj_kinematics(model, data)
     robot.update_cfg(np.zeros(robot.num_actuated_joints))
     worst_axis, worst_anchor = 0.0, 0.0
-    for name in _urdf_joints(robot):
+    for name in _common_joints(robot, m):
         j = robot.joint_map[name]
         T = np.array(robot.get_transform(j.child, desc_mod.ROOT_LINK))  # the joint frame
         ax_u = T[:3, :3] @ (np.asarray(j.axis, float) / np.linalg.norm(j.axis))
@@ -362,7 +366,7 @@ def _check_axes(robot: yourdfpy.URDF, m: _Model, rep: CheckReport, tol: Toleranc
 
 def _check_ranges(robot: yourdfpy.URDF, m: _Model, rep: CheckReport, tol: Tolerances) -> None:
     worst = 0.0
-    for name in _urdf_joints(robot):
+    for name in _common_joints(robot, m):
         j = robot.joint_map[name]
         jid = m.joints[name]
         unit, t = ("m", tol.length) if j.type == "prismatic" else ("rad", tol.angle)
@@ -436,6 +440,8 @@ def _check_gripper_coupling(robot: yourdfpy.URDF, m: _Model, rep: CheckReport) -
         mirror = robot.joint_map.get(f"{side}_gripper_mirror")
         if mirror is None or mirror.mimic is None:
             continue
+        if f"{side}_gripper_mirror" not in m.joints:
+            continue  # reported as a missing joint
         a, b = m.joints[f"{side}_gripper"], m.joints[f"{side}_gripper_mirror"]
         coupled = None
         for e in range(model.neq):
@@ -466,7 +472,7 @@ def _check_gripper_coupling(robot: yourdfpy.URDF, m: _Model, rep: CheckReport) -
 def _check_frames(
     robot: yourdfpy.URDF, m: _Model, rep: CheckReport, tol: Tolerances, samples: int, seed: int
 ) -> None:
-    names = _urdf_joints(robot)
+    names = _common_joints(robot, m)
     lo, hi = [], []
     for name in desc_mod.JOINT_NAMES:  # the common range: inside both models' limits
         j, jid = robot.joint_map[name], m.joints[name]

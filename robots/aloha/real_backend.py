@@ -241,6 +241,13 @@ class RealBackend:
 
     # ---- models for the stack ---------------------------------------------------------------
 
+    def scripted_policy(self):
+        raise UserError(
+            "aloha_real: the scripted policy is the twin's expert (it reads the twin's ground "
+            "truth) and cannot drive a real robot: pass --policy with a checkpoint, a policy "
+            "config or zenoh:ENDPOINT"
+        )
+
     def kinematics_model(self):
         """The arms' MuJoCo model (the twin's, with this description's ranges; check.py keeps
         it equal to the URDF) for the executor's IK and collision limits."""

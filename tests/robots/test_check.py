@@ -112,3 +112,15 @@ def test_bad_inputs_name_the_problem(tmp_path):
     bad.write_text("<mujoco><worldbody><body></mujoco>")
     with pytest.raises(ValueError, match="does not load"):
         run_check(bad)
+
+
+def test_a_gripper_without_its_mirrored_finger_is_reported(tmp_path):
+    def edit(spec):
+        spec.joint("vx300s_right/right_finger").name = "vx300s_right/finger_b"
+        for act in spec.actuators:
+            if act.target == "vx300s_right/right_finger":
+                act.target = "vx300s_right/finger_b"
+
+    rep = run_check(_edited_gym_aloha(tmp_path, edit), samples=2)
+    assert ("missing joint", "right_gripper_mirror") in [(m.what, m.name) for m in rep.mismatches]
+    assert rep.find("frame position", "right/right_finger_link")  # that finger stays at 0

@@ -157,3 +157,9 @@ def test_preflight_fails_fast_without_opening_anything():
     with pytest.raises(UserError, match="'robots_missing_sdk' is not installed"):
         preflight(real_cfg(driver="robots_missing_sdk:Arm", device="x"))
     preflight(real_cfg(driver="tests.robots.fake_driver:FakeDriver", device="x"))
+
+
+def test_the_twins_scripted_policy_is_refused_on_hardware():
+    robot = RealBackend(real_cfg(), driver=FakeDriver())
+    with pytest.raises(UserError, match="--policy"):
+        robot.scripted_policy()
