@@ -23,15 +23,23 @@ import os
 # when this module is the first to import mujoco in a process that renders later.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from dataclasses import asdict, dataclass, field  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import yourdfpy  # noqa: E402
 
 from robots.aloha import description as desc_mod  # noqa: E402
+from robots.aloha.check_report import (  # noqa: E402
+    DEFAULT_TOLERANCES,
+    CheckReport,
+    Mismatch,
+    Tolerances,
+    round_list,
+)
+
+__all__ = ["CheckReport", "Mismatch", "Tolerances", "gym_aloha_mjcf", "run_check"]
 
 # Links whose frames both models have (URDF "<side>/<link>", gym-aloha "vx300s_<side>/<link>").
 COMPARED_LINKS = (
@@ -44,77 +52,6 @@ COMPARED_LINKS = (
     "left_finger_link",
     "right_finger_link",
 )
-
-
-@dataclass(frozen=True)
-class Tolerances:
-    angle: float = 1e-4  # rad: axes, ranges of revolute joints, frame orientations
-    length: float = 1e-4  # m: anchors, ranges of slide joints, frame positions
-
-
-@dataclass
-class Mismatch:
-    what: str  # e.g. "range", "axis", "frame position"
-    name: str  # the joint or frame
-    urdf: Any
-    mjcf: Any
-    size: float  # how far apart, in `unit`
-    unit: str
-    detail: str = ""
-    at: list[float] | None = None  # the joint vector (URDF units) of the worst configuration
-
-    def __getitem__(self, key: str) -> Any:  # also readable as a mapping
-        return asdict(self)[key]
-
-    def line(self) -> str:
-        extra = f" ({self.detail})" if self.detail else ""
-        return (
-            f"{self.what:<18} {self.name:<24} urdf {_fmt(self.urdf)}  mjcf {_fmt(self.mjcf)}  "
-            f"size {self.size:.4g} {self.unit}{extra}"
-        )
-
-
-@dataclass
-class CheckReport:
-    urdf: str
-    mjcf: str
-    samples: int
-    seed: int
-    tolerances: Tolerances
-    mismatches: list[Mismatch] = field(default_factory=list)
-    notes: list[str] = field(default_factory=list)
-
-    @property
-    def ok(self) -> bool:
-        return not self.mismatches
-
-    def find(self, what: str, name: str | None = None) -> list[Mismatch]:
-        return [m for m in self.mismatches if m.what == what and (name is None or m.name == name)]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "urdf": self.urdf,
-            "mjcf": self.mjcf,
-            "ok": self.ok,
-            "samples": self.samples,
-            "seed": self.seed,
-            "tolerances": asdict(self.tolerances),
-            "mismatches": [asdict(m) for m in self.mismatches],
-            "notes": list(self.notes),
-        }
-
-    def format(self) -> str:
-        head = f"URDF {self.urdf}\nMJCF {self.mjcf}\n"
-        verdict = "agree" if self.ok else f"{len(self.mismatches)} mismatch(es) above tolerance"
-        lines = [
-            head + f"{verdict} (tolerance {self.tolerances.angle:g} rad, "
-            f"{self.tolerances.length:g} m; {self.samples} configurations, seed {self.seed})"
-        ]
-        lines += [f"  {m.line()}" for m in self.mismatches]
-        if self.notes:
-            lines.append("notes:")
-            lines += [f"  - {n}" for n in self.notes]
-        return "\n".join(lines)
 
 
 @dataclass
@@ -141,7 +78,7 @@ def run_check(
     urdf: str | Path | None = None,
     samples: int = 20,
     seed: int = 0,
-    tol: Tolerances = Tolerances(),
+    tol: Tolerances = DEFAULT_TOLERANCES,
 ) -> CheckReport:
     """Compare a URDF (default: the description's) with an MJCF: "twin" (default) is the
     twin's arms as the stack builds them (with the description's ranges), None gym-aloha's
@@ -343,8 +280,8 @@ def _check_axes(robot: yourdfpy.URDF, m: _Model, rep: CheckReport, tol: Toleranc
                 Mismatch(
                     "axis",
                     name,
-                    _round(ax_u),
-                    _round(ax_m),
+                    round_list(ax_u),
+                    round_list(ax_m),
                     ang,
                     "rad",
                     "reversed: positive motion turns the other way" if ang > 3.0 else "",
@@ -354,7 +291,7 @@ def _check_axes(robot: yourdfpy.URDF, m: _Model, rep: CheckReport, tol: Toleranc
             worst_axis = max(worst_axis, ang)
         if dist > tol.length:
             rep.mismatches.append(
-                Mismatch("anchor", name, _round(anchor_u), _round(anchor_m), dist, "m")
+                Mismatch("anchor", name, round_list(anchor_u), round_list(anchor_m), dist, "m")
             )
         else:
             worst_anchor = max(worst_anchor, dist)
@@ -373,14 +310,16 @@ def _check_ranges(robot: yourdfpy.URDF, m: _Model, rep: CheckReport, tol: Tolera
         r_u = np.array([j.limit.lower, j.limit.upper], dtype=np.float64)
         if not m.model.jnt_limited[jid]:
             rep.mismatches.append(
-                Mismatch("range", name, _round(r_u), "unlimited", float("inf"), unit)
+                Mismatch("range", name, round_list(r_u), "unlimited", float("inf"), unit)
             )
             continue
         r_m = m.model.jnt_range[jid].astype(np.float64)
         size = float(np.max(np.abs(r_u - r_m)))
         if size > t:
             rep.mismatches.append(
-                Mismatch("range", name, _round(r_u), _round(r_m), size, unit, _how(r_u, r_m, t))
+                Mismatch(
+                    "range", name, round_list(r_u), round_list(r_m), size, unit, _how(r_u, r_m, t)
+                )
             )
         else:
             worst = max(worst, size)
@@ -390,7 +329,9 @@ def _check_ranges(robot: yourdfpy.URDF, m: _Model, rep: CheckReport, tol: Tolera
         c_m = m.model.actuator_ctrlrange[a].astype(np.float64)
         if not m.model.actuator_ctrllimited[a]:
             rep.mismatches.append(
-                Mismatch("actuator ctrlrange", name, _round(r_u), "unlimited", float("inf"), unit)
+                Mismatch(
+                    "actuator ctrlrange", name, round_list(r_u), "unlimited", float("inf"), unit
+                )
             )
             continue
         size = float(np.max(np.abs(r_u - c_m)))
@@ -399,8 +340,8 @@ def _check_ranges(robot: yourdfpy.URDF, m: _Model, rep: CheckReport, tol: Tolera
                 Mismatch(
                     "actuator ctrlrange",
                     name,
-                    _round(r_u),
-                    _round(c_m),
+                    round_list(r_u),
+                    round_list(c_m),
                     size,
                     unit,
                     _how(r_u, c_m, t),
@@ -527,7 +468,7 @@ def _check_frames(
                         size,
                         unit,
                         f"worst of {samples} configurations: #{k}",
-                        _round(q[k]),
+                        round_list(q[k]),
                     )
                 )
             elif unit == "m":
@@ -557,13 +498,3 @@ def _velocity_summary(robot: yourdfpy.URDF) -> str:
     arm = ", ".join(f"{x:.4g}" for x in sorted(v))
     fingers = ", ".join(f"{x:.4g}" for x in sorted(g))
     return f"arm {arm} rad/s, fingers {fingers} m/s"
-
-
-def _round(x, nd: int = 6):
-    return [round(float(v), nd) for v in np.ravel(x)]
-
-
-def _fmt(x: Any) -> str:
-    if isinstance(x, list):
-        return "[" + ", ".join(f"{v:.5g}" for v in x) + "]"
-    return str(x)
