@@ -43,7 +43,8 @@ class SyntheticPolicy:
     an untrained-but-not-crazy flow policy gives. It honors an RTC guide as an ideal
     guided sampler would: the sample is pulled toward the guide by its weights."""
 
-    def __init__(self, desc, seed: int, spread: float = 0.15) -> None:
+    def __init__(self, desc, seed: int, spread: float = 0.15, horizon: int = HORIZON) -> None:
+        self.horizon = horizon
         rng = np.random.default_rng(seed)
         self.home = np.asarray(desc.home, float)
         self.amp = rng.uniform(0.1, 0.4, 14) * np.r_[np.ones(6), 0.0, np.ones(6), 0.0]
@@ -60,10 +61,11 @@ class SyntheticPolicy:
         return q
 
     def chunk(self, step: int, guide: dict | None = None) -> np.ndarray:
-        ref = self.reference(np.arange(step, step + HORIZON))
-        ramp = np.linspace(0.3, 1.0, HORIZON)[:, None]
+        n = self.horizon
+        ref = self.reference(np.arange(step, step + n))
+        ramp = np.linspace(0.3, 1.0, n)[:, None]
         sample = ref + self.spread * (
-            ramp * self.rng.normal(0, 1, 14) + 0.2 * self.rng.normal(0, 1, (HORIZON, 14))
+            ramp * self.rng.normal(0, 1, 14) + 0.05 * self.rng.normal(0, 1, (n, 14))
         )
         if guide is not None:
             w = np.asarray(guide["weights"], float)[:, None]
@@ -181,6 +183,7 @@ def compare_strategies(
     episodes: int = 3,
     steps: int = 500,
     seed: int = 0,
+    horizon: int = HORIZON,
     policy: str | None = None,
     task: str = "fold",
     overrides: list[str] = (),
@@ -205,10 +208,12 @@ def compare_strategies(
             if strategy == "temporal_ensemble":
                 sets.append("replan=1")  # ACT queries every step
             if policy is None:
-                per = [_synthetic_episode(sets, seed + e, steps) for e in range(episodes)]
+                per = [_synthetic_episode(sets, seed + e, steps, horizon) for e in range(episodes)]
             else:
                 per = [_twin_episode(sets, policy, task, seed + e) for e in range(episodes)]
             row = {"strategy": strategy, "delay_s": delay_s, "episodes": episodes}
+            if policy is None:
+                row["horizon"] = horizon
             for key in per[0]:
                 vals = [p[key] for p in per]
                 row[key] = max(vals) if key.startswith("max_") else float(np.median(vals))
@@ -218,10 +223,10 @@ def compare_strategies(
     return rows
 
 
-def _synthetic_episode(sets: list[str], seed: int, steps: int) -> dict:
+def _synthetic_episode(sets: list[str], seed: int, steps: int, horizon: int) -> dict:
     cfg, desc, model = _setup(sets)
     ex = Executor(cfg, desc, model, CONTROL_DT)
-    pol = SyntheticPolicy(desc, seed)
+    pol = SyntheticPolicy(desc, seed, horizon=horizon)
     delay = ex.latency.planned_steps
     cmds = _drive(ex, pol, steps, delay)
     s = ex.stats.summary()
@@ -266,7 +271,39 @@ if __name__ == "__main__":
     import sys
 
     if sys.argv[1:2] == ["compare"]:
-        for r in compare_strategies(progress=lambda m: print(m, file=sys.stderr)):
+        h = int(sys.argv[2]) if len(sys.argv) > 2 else HORIZON
+        for r in compare_strategies(horizon=h, progress=lambda m: print(m, file=sys.stderr)):
             print(json.dumps(r))
     else:
         print(json.dumps(run()))
+
+
+def audit_recording(path: str) -> dict:
+    """What an episode's .rrd says the executor sent: ranges and arm speeds at every step,
+    and at the seams (the steps at which a chunk was logged, i.e. became usable)."""
+    from robots.aloha.description import load_description
+    from stack.recorder import entities as E
+    from stack.recorder.readback import Recording
+
+    desc = load_description()
+    rec = Recording(path)
+    command = E.joints("command")
+    q = np.array(rec.column(command, "Scalars:scalars"), float)
+    steps = np.array(rec.steps(command, "Scalars:scalars"))
+    chunk_steps = set(rec.steps(E.CHUNK, "Tensor:data"))
+    arm = np.r_[0:6, 7:13]
+    speed = np.abs(np.diff(q[:, arm], axis=0)) / CONTROL_DT  # row i: step i -> i + 1
+    seam_rows = [i - 1 for i, s in enumerate(steps) if s in chunk_steps and i > 0]
+    out_of_range = int(np.sum((q < desc.lo - 1e-9) | (q > desc.hi + 1e-9)))
+    target = np.array(rec.column(E.joints("policy"), "Scalars:scalars"), float)
+    jumps = np.abs(np.diff(target[:, arm], axis=0)).max(axis=1) if len(target) > 1 else [0.0]
+    return {
+        "steps": len(q),
+        "chunks": len(chunk_steps),
+        "out_of_range_entries": out_of_range,
+        "max_arm_speed": round(float(speed.max()), 4),
+        "max_arm_speed_at_seams": round(float(speed[seam_rows].max()), 4) if seam_rows else 0.0,
+        "max_policy_target_jump": round(float(np.max(jumps)), 4),  # rad/step, before limits
+        "steps_over_pi": int(np.sum(speed.max(axis=1) >= np.pi)),
+        "all_finite": bool(np.all(np.isfinite(q))),
+    }

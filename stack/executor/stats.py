@@ -26,6 +26,7 @@ class ExecutorStats:
         self.seams = 0
         self.max_seam_speed = 0.0  # rad/s of the command at the step a new chunk takes over
         self.max_seam_policy_jump = 0.0  # rad: the blended target's jump there (before limits)
+        self.cold_start_jump = 0.0  # rad: the first chunk's jump from the held measured pose
         self.guard_events = 0
 
     def update(self, q_policy: np.ndarray, q_command: np.ndarray, seam: bool, guarded: bool):
@@ -37,11 +38,17 @@ class ExecutorStats:
             self.jerk_n += 1
         speed = float(np.abs(q - h[-1]).max()) / self.dt if h else 0.0
         self.max_speed = max(self.max_speed, speed)
-        if seam:
+        if seam:  # the first seam is the cold start (hold -> first chunk): kept apart
             self.seams += 1
-            self.max_seam_speed = max(self.max_seam_speed, speed)
-            if self._prev_policy is not None:
-                jump = float(np.abs(q_policy[ARM] - self._prev_policy).max())
+            jump = (
+                float(np.abs(q_policy[ARM] - self._prev_policy).max())
+                if self._prev_policy is not None
+                else 0.0
+            )
+            if self.seams == 1:
+                self.cold_start_jump = jump
+            else:
+                self.max_seam_speed = max(self.max_seam_speed, speed)
                 self.max_seam_policy_jump = max(self.max_seam_policy_jump, jump)
         self._prev_policy = q_policy[ARM].copy()
         self._hist = [*h[-2:], q.copy()] if h else [q.copy()] * 3
@@ -61,5 +68,6 @@ class ExecutorStats:
             "seams": self.seams,
             "max_seam_speed": round(self.max_seam_speed, 4),
             "max_seam_policy_jump": round(self.max_seam_policy_jump, 4),
+            "cold_start_jump": round(self.cold_start_jump, 4),
             "guard_events": self.guard_events,
         }
