@@ -134,6 +134,9 @@ class StepLogger:
             self.buf.add(E.cam_rgb(cam), "jpeg", step, t, self._jpeg(frame.rgb))
         if frame.depth is not None:
             self.buf.add(E.cam_depth(cam), "depth_mm", step, t, _depth_mm(frame.depth))
+        elif self.states.get(E.cam_depth(cam)) != "none":  # depth lost: blank, not a stale frame
+            self.stream.log(E.cam_depth(cam), rr.Clear(recursive=False))
+        self.states[E.cam_depth(cam)] = "none" if frame.depth is None else "ok"
 
     def _jpeg(self, rgb: np.ndarray) -> bytes:
         bgr = cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR)

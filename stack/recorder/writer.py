@@ -12,9 +12,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
 import os
+import resource
 import shutil
 import threading
 import time
@@ -27,11 +29,13 @@ from typing import Any
 import rerun as rr
 
 from stack.errors import UserError
+from stack.recorder.repair import cut_torn_tail
 from stack.recorder.step_log import StepLogger
 from stack.step import StepRecord
 
 log = logging.getLogger("stack.recorder")
 APPLICATION_ID = "core_vla_stack"  # the blueprint belongs to this application id
+DETACH_TIMEOUT_S = 3.0
 
 
 @dataclasses.dataclass
@@ -191,11 +195,39 @@ class RecordingWriter:
             self.error = reason
             self._queue.clear()
             self._full_waiting = 0
+        cut = self._close_broken()
+        kept = f"; the file holds the first {self.counts['flushed']} steps" if cut >= 0 else ""
         msg = (f"recorder stopped writing {self.path} after {self.counts['written']} steps: "
-               f"{reason}; the episode goes on without a recording")
+               f"{reason}{kept}; the episode goes on without recording")
         log.error(msg)
         if self.on_problem is not None:
             self.on_problem("recorder_stopped", msg)
+
+
+    def _close_broken(self) -> int:
+        """Detach the failed sink, then cut a torn last message; -1 if that was not possible.
+
+        Detaching flushes the old sink, which can hang on a stalled disk: it gets a few
+        seconds on a thread of its own. Readers cope with a torn tail either way
+        (readback.py, the viewer), so this only tidies the file.
+        """
+        stream = self.stream
+        if stream is None:
+            return -1
+        detach = threading.Thread(target=_quietly, args=(stream.disconnect,), daemon=True)
+        detach.start()
+        detach.join(DETACH_TIMEOUT_S)
+        if detach.is_alive():
+            return -1
+        try:
+            return cut_torn_tail(self.path)
+        except (OSError, ValueError):
+            return -1
+
+
+def _quietly(fn: Callable[[], None]) -> None:
+    with contextlib.suppress(Exception):  # the sink is already broken; we only detach it
+        fn()
 
 
 def _check_writable(path: Path) -> None:
@@ -222,6 +254,11 @@ def _cause(path: Path, e: BaseException) -> str:
         return "permission denied"
     if "os error 27" in text or "File too large" in text:
         return "file size limit reached (ulimit -f)"
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    if limit != resource.RLIM_INFINITY and path.exists() and path.stat().st_size >= limit - 65536:
+        return f"file size limit reached ({limit} bytes, ulimit -f)"
     if "timed out" in text:
         return "writing to disk stalled (disk full or unresponsive?)"
+    if "shut down prematurely" in text:
+        return "the file writer failed (disk full, file-size limit or the disk went away)"
     return text
