@@ -56,10 +56,13 @@ class Safety:
         v_max: np.ndarray,
         use_depth: bool = True,
         joint_names: list[str] | None = None,
+        camera_period_s: float | None = None,
     ) -> None:
-        """`cams`: the cameras the policy needs; `depth_cams`: those whose depth it uses."""
+        """`cams`: the cameras the policy needs; `depth_cams`: those whose depth it uses;
+        `camera_period_s`: the cameras' frame period if the robot config knows it."""
         depth_cams = list(depth_cams) if use_depth else []
-        self.monitors = HealthMonitor(cfg, cams, depth_cams, q_lower, q_upper, v_max, joint_names)
+        self.monitors = HealthMonitor(cfg, cams, depth_cams, q_lower, q_upper, v_max,
+                                      joint_names, camera_period_s)
         self.zmod = ZMod(cfg.zmod, depth_cams, enabled=use_depth)
         self.supervisor = Supervisor(cfg.supervisor)
         self.history: list[ev.Event] = []

@@ -9,6 +9,7 @@ The observation is read by duck typing (stamp, qpos, qvel, cams[cam].rgb/.rgb_st
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -49,7 +50,16 @@ class HealthMonitor:
         q_upper: np.ndarray,
         v_max: np.ndarray,
         joint_names: list[str] | None = None,
+        camera_period_s: float | None = None,
     ) -> None:
+        """`camera_period_s`: the cameras' frame period, when the robot knows it (it then
+        replaces rgb.period_s and depth.period_s, so the two cannot drift apart)."""
+        if camera_period_s is not None:
+            if not camera_period_s > 0:
+                raise ValueError(f"camera_period_s must be > 0, got {camera_period_s}")
+            cfg = dataclasses.replace(
+                cfg, rgb=dataclasses.replace(cfg.rgb, period_s=camera_period_s),
+                depth=dataclasses.replace(cfg.depth, period_s=camera_period_s))
         unknown = [c for c in depth_cams if c not in cams]
         if unknown:
             raise ValueError(f"depth camera {unknown[0]} is not among the cameras {list(cams)}")

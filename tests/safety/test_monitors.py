@@ -165,3 +165,20 @@ def test_link_monitor():
     assert down.failed and "usb reset" in down.reason
     assert mon.update(1.0, 1.0, LinkHealth(True, 0.3)).failed  # no reply for too long
     assert mon.update(1.2, 1.0, None).failed  # no new joint reading
+
+
+def test_the_robots_camera_period_sets_the_staleness_bound():
+    # A 15 Hz camera: its healthy frames are up to 67 ms old, stale only past 167 ms.
+    slow = Safety(SafetyConfig(), CAMS, CAMS, LOWER, UPPER, VMAX, camera_period_s=1 / 15)
+    slow.check_chunk(0.0, np.zeros((17, 14), np.float32))
+    rig = Rig(seed=2)
+    for k in range(100):
+        obs = rig.observe(k)
+        for f in obs.cams.values():  # every other frame of the 30 Hz rig: 15 Hz
+            tick = round(f.rgb_stamp * 30)
+            f.rgb_stamp = f.depth_stamp = (tick - tick % 2) / 30
+        slow.step(k * DT, obs, None, ChunkStatus(steps_left=10))
+    assert slow.history == []
+    fast = make_safety()
+    assert fast.monitors._rgb["cam_high"].cfg.period_s == pytest.approx(1 / 30)
+    assert slow.monitors._rgb["cam_high"].cfg.period_s == pytest.approx(1 / 15)
