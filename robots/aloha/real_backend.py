@@ -89,6 +89,7 @@ class RealBackend:
         self._joints = Channel("joints")  # reads and writes share one bus: one thread
         self._cams = {c: Channel(c) for c in self.cameras}
         self._opened = False
+        self._driver_open = False
         self._closed = False
         self._last: JointReading | None = None
         self._last_reply = float("-inf")
@@ -112,8 +113,12 @@ class RealBackend:
                 self._driver = load_driver(
                     self.real.driver, self.real.device, self.real.driver_args
                 )
-            except (ValueError, TypeError) as e:
+            except ValueError as e:
                 raise UserError(f"aloha_real: {e}") from None
+            except Exception as e:  # the SDK's own constructor failed
+                raise UserError(
+                    f"aloha_real: driver {self.real.driver} failed to start: {_one_line(e)}"
+                ) from None
         where = self.real.device or "the device"
         status, out = self._joints.call(self.real.open_timeout_s, self._driver.open)
         if status == "timeout":
@@ -123,6 +128,7 @@ class RealBackend:
             )
         if status == "error":
             raise UserError(f"aloha_real: cannot open {where}: {_one_line(out)}")
+        self._driver_open = True  # from here on close() must close it
         status, out = self._joints.call(self.real.open_timeout_s, self._driver.read_joints)
         reading = self._valid_reading(out) if status == "ok" else None
         if reading is None:
@@ -138,8 +144,9 @@ class RealBackend:
         if self._closed:
             return
         self._closed = True
-        if self._opened and self._driver is not None:
+        if self._driver_open:
             self._joints.call(self.real.reply_timeout_s * 4, self._driver.close)
+            self._driver_open = False
         self._opened = False
         for ch in (self._joints, *self._cams.values()):
             ch.close()

@@ -49,6 +49,14 @@ def test_bad_driver_names_are_one_clear_line(driver, match):
         RealBackend(real_cfg(driver=driver, device="x")).connect()
 
 
+def test_a_driver_whose_constructor_fails():
+    cfg = real_cfg(
+        driver="tests.robots.fake_driver:FakeDriver", device="x", driver_args={"colour": "red"}
+    )
+    with pytest.raises(UserError, match="failed to start: TypeError: .*colour"):
+        RealBackend(cfg).connect()
+
+
 def test_device_that_fails_to_open():
     robot = RealBackend(
         real_cfg(device="/dev/ttyDXL"), driver=FakeDriver(open_error="port /dev/ttyDXL busy")
@@ -139,8 +147,12 @@ def test_readings_that_are_not_joints_are_ignored():
             r.positions[3] = np.nan
             return r
 
+    driver = Broken()
+    robot = RealBackend(real_cfg(), driver=driver)
     with pytest.raises(UserError, match="NaN"):
-        RealBackend(real_cfg(), driver=Broken()).connect()
+        robot.connect()
+    robot.close()
+    assert driver.closed == 1  # opened, then failed: still closed again
 
 
 def test_use_before_connect_is_a_clear_error():
