@@ -140,7 +140,7 @@ class Executor:
     def begin_request(self, step_obs: int, delay_steps: int) -> dict | None:
         """Mark a request in flight (until its chunk is usable) and return its guide.
         (A loop that tracks in-flight requests itself may call `guide` alone.)"""
-        self.schedule.begin(step_obs)
+        self.schedule.begin(step_obs, delay_steps)
         return self.guide(step_obs, delay_steps)
 
     def latency_s(self, policy=None) -> float:

@@ -76,21 +76,28 @@ class ChunkSchedule:
         self.last_request: int | None = None
         self.in_flight: int | None = None  # obs step of the request in flight
         self.usable_at: int | None = None  # when its chunk becomes usable (once added)
+        self.patience = self.replan  # steps to wait for an answer before asking again
         self.newest_last_step: int | None = None
 
     def wants_chunk(self, step: int) -> bool:
-        if self.in_flight is not None and (self.usable_at is None or step < self.usable_at):
-            return False
+        if self.in_flight is not None:
+            if self.usable_at is not None and step < self.usable_at:
+                return False  # answered, not usable yet
+            if self.usable_at is None and step < self.in_flight + self.patience:
+                return False  # not answered yet
+            # an answer that never came within delay + replan steps (dropped upstream,
+            # e.g. a chunk a safety check refused): ask again
         if self.last_request is None or self.newest_last_step is None:
             return True
         if step - self.last_request >= self.replan:
             return True
         return self.newest_last_step - step + 1 < self.min_remaining
 
-    def begin(self, step: int) -> None:
+    def begin(self, step: int, delay_steps: int = 0) -> None:
         self.last_request = step
         self.in_flight = step
         self.usable_at = None
+        self.patience = max(delay_steps, 0) + self.replan
 
     def arrived(self, obs_step: int, usable_step: int, last_step: int) -> None:
         """A chunk was added (whether or not `begin` was called for it)."""

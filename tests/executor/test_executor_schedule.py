@@ -20,10 +20,16 @@ def test_asks_every_replan_steps_and_never_while_a_request_is_in_flight():
             s.arrived(step, step + 3, step + 16)  # usable 3 steps later, 17 actions
     assert asked == [0, 5, 10, 15, 20]
     s = ChunkSchedule(replan=2, min_remaining=0)
-    s.begin(0)  # in flight, chunk not here yet
+    s.begin(0, delay_steps=7)  # in flight, chunk not here yet
     assert not any(s.wants_chunk(k) for k in range(1, 6))
     s.arrived(0, 7, 16)
     assert not s.wants_chunk(6) and s.wants_chunk(7)
+
+
+def test_an_answer_that_never_comes_is_given_up_after_delay_plus_replan():
+    s = ChunkSchedule(replan=4, min_remaining=0)
+    s.begin(0, delay_steps=3)
+    assert [k for k in range(10) if s.wants_chunk(k)] == [7, 8, 9]
 
 
 def test_asks_early_when_the_newest_chunk_runs_out():
