@@ -13,7 +13,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import mink
-import mujoco
 import numpy as np
 
 from . import scene
@@ -88,6 +87,7 @@ class CartesianPlanner:
         self.joints = scene.JointMap(self.model)
         self.sample_dt = sample_dt
         self.iterations = iterations
+        self.last_stretch = 1.0  # how much the last plan was slowed to respect the speed cap
         self.config = mink.Configuration(self.model)
         self.tcp_tasks = [
             mink.FrameTask(site, "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-2)
@@ -187,11 +187,6 @@ class CartesianPlanner:
             float(np.linalg.norm(g.pos - t.pos)) if t is not None else float("nan")
             for g, t in zip(got, targets, strict=True)
         ]
-
-
-def tcp_positions(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-    """(2, 3) world positions of the left and right TCP sites in a live world."""
-    return np.array([data.site_xpos[model.site(s).id] for s in scene.TCP_SITES])
 
 
 class _Track:

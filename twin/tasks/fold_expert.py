@@ -55,6 +55,7 @@ class FoldMotion:
     pinch_height: float = 0.010  # pinch point above the table when closing
     grasp_open: float = scene.GRIPPER_OPEN
     release_height: float = 0.02
+    release_open: float = 0.035  # opening when letting go: a wide sweep drags a corner back
     release_offset: float = -0.02  # along the fold direction, from the far edge
     lay_forward: float = 0.0  # while opening, the pinch point moves on along the fold
     lay_height: float = 0.02  # and down to this height above the table
@@ -64,6 +65,8 @@ class FoldMotion:
     # Direction of each gripper's link y axis (the closing axis): +1 along the fold
     # direction, -1 against it; (left, right).
     closing_sign: tuple[float, float] = (1.0, -1.0)
+    # Shift of each pinch point along the edge, toward its corner (m); (left, right).
+    corner_shift: tuple[float, float] = (0.0, 0.0)
 
     @property
     def duration(self) -> float:
@@ -210,11 +213,12 @@ class FoldExpert:
         z0 = scene.TABLE_CENTER[2] + scene.TABLE_HALF[2]
         paths = []
         # Left arm: the second vertex from the low-x corner; right arm: from the high-x one.
-        for (start_pos, start_rot), i, sign in zip(
-            starts, (1, len(near) - 2), m.closing_sign, strict=True
+        for (start_pos, start_rot), i, sign, shift, outward in zip(
+            starts, (1, len(near) - 2), m.closing_sign, m.corner_shift, (-1.0, 1.0), strict=True
         ):
             rot = down_rot(sign * fold[:2])  # link y along the fold direction: across the edge
             g = np.array([near[i, 0], near[i, 1], z0 + m.pinch_height])
+            g[:2] += outward * shift * edge
             depth = float(np.dot(far[i, :2] - near[i, :2], fold[:2]))
             centre = g + fold * depth / 2
             release = g + fold * (depth + m.release_offset)
@@ -232,7 +236,7 @@ class FoldExpert:
                 .to(m.hold_s)
                 .to(m.carry_s, release, arc=(centre, fold, m.arc_slack))
                 .to(m.lay_s)
-                .to(m.open_s, lay, grip=m.grasp_open)
+                .to(m.open_s, lay, grip=m.release_open)
                 .to(m.retreat_s, lay + [0.0, 0.0, m.retreat_height])
                 .to(m.rest_s)
             )
