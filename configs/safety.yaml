@@ -43,7 +43,7 @@ joints:
   range_margin: 0.1            # rad (normalized units for grippers) beyond the range
   jump_factor: 3.0             # |dq| > 3 x v_max x dt + slack: a reading no motor made
   jump_slack: 0.02
-  velocity_factor: 3.0
+  velocity_factor: 5.0          # velocity readings are noisier than positions
 
 link:
   timeout_s: 0.1

@@ -101,7 +101,9 @@ class JointsConfig:
     range_margin: float = 0.1  # rad (normalized for grippers) past the joint range: implausible
     jump_factor: float = 3.0  # a step larger than factor x v_max x dt (+ jump_slack) ...
     jump_slack: float = 0.02  # ... is a reading no motor could produce: implausible
-    velocity_factor: float = 3.0  # |qvel| above factor x v_max: implausible
+    # |qvel| above factor x v_max: implausible. Looser than the position jump: velocity
+    # readings are noisy, and contacts give short transients (3.1x seen in the twin).
+    velocity_factor: float = 5.0
 
     def __post_init__(self) -> None:
         _positive("joints", range_margin=self.range_margin, jump_factor=self.jump_factor,

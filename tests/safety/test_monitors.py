@@ -144,7 +144,7 @@ def test_impossible_joint_readings_fail_at_once(bad):
 def test_implausible_velocity_reading_fails():
     mon = joint_monitor()
     qvel = np.zeros(14)
-    qvel[4] = 4 * VMAX[4]
+    qvel[4] = 6 * VMAX[4]
     assert mon.update(0.0, smooth(0), qvel).failed
 
 
