@@ -11,6 +11,7 @@ shows. Frames are read-only arrays.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Protocol
 
 import numpy as np
@@ -38,17 +39,28 @@ class CameraSensors:
     def __init__(
         self,
         world,
-        noise: DepthNoise | None = None,
+        noise: DepthNoise | Mapping[str, DepthNoise] | None = None,
         rate_hz: float = 30.0,
         seed: int = 0,
     ):
         if not (math.isfinite(rate_hz) and rate_hz > 0):
             raise ValueError(f"camera rate_hz = {rate_hz!r}: give a positive rate in Hz")
         self.world = world
-        self.noise = noise if noise is not None else DepthNoise()
         self.rate_hz = float(rate_hz)
         self.seed = int(seed)
         self.cameras = tuple(world.renderer().config.cameras)
+        # One model for every camera, or one per camera (e.g. a short-range sensor on the
+        # wrists, another on the head); cameras left out of a mapping get clean depth.
+        if noise is None or isinstance(noise, DepthNoise):
+            self.noise = dict.fromkeys(self.cameras, noise or DepthNoise())
+        else:
+            unknown = set(noise) - set(self.cameras)
+            if unknown:
+                raise ValueError(
+                    f"depth noise for unknown camera(s) {sorted(unknown)}: "
+                    f"use {', '.join(self.cameras)}"
+                )
+            self.noise = {c: noise.get(c, DepthNoise()) for c in self.cameras}
         self.faults: list[CameraFault] = []
         self.reset()
 
@@ -76,7 +88,7 @@ class CameraSensors:
             if depth is not None:
                 # One generator per (seed, camera, tick): the same noise however often read.
                 rng = np.random.default_rng([self.seed, i, tick])
-                depth = self.noise.apply(depth, rng, rgb)
+                depth = self.noise[cam].apply(depth, rng, rgb)
             self._last[cam] = (_frozen(rgb), stamp, _frozen(depth), stamp)
 
     def read(self, t: float | None = None) -> dict[str, Reading]:

@@ -77,3 +77,14 @@ def test_noise_is_seeded_per_frame(world):
     a, b, c = depth_after(0), depth_after(0), depth_after(1)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
     assert (a == 0).any()  # the camera model leaves holes
+
+
+def test_noise_per_camera(world):
+    world.reset(1)
+    s = CameraSensors(world, noise={"cam_left_wrist": DepthNoise("pseudo")})
+    clean = world.render()
+    r = s.read()
+    assert np.array_equal(r["cam_high"][2], clean["cam_high"][1])
+    assert not np.array_equal(r["cam_left_wrist"][2], clean["cam_left_wrist"][1])
+    with pytest.raises(ValueError, match="unknown camera"):
+        CameraSensors(world, noise={"cam_low": DepthNoise("camera")})
