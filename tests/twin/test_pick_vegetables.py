@@ -78,8 +78,9 @@ def test_expert_solves_one_episode():
     chunk = expert.infer({}, horizon=17, dt=0.02)["actions"]
     assert chunk.shape == (17, 14) and chunk.dtype == np.float32
     assert expert.plan.max_speed()[list(scene.ARM_INDICES)].max() <= 1.25
-    s = run_expert(w)
+    s = run_expert(w, stop_on_success=True)
     assert s.success and s.score == 100.0, s
+    assert w.time < expert.end_time  # done before the arms are back home
 
 
 def test_expert_chunks_are_time_indexed():
