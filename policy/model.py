@@ -37,6 +37,13 @@ def _default_stats(dim: int) -> tuple[torch.Tensor, torch.Tensor]:
     return torch.zeros(dim), torch.ones(dim)
 
 
+def modality_dropout(avail: torch.Tensor, p_drop: float,
+                     generator: torch.Generator | None = None) -> torch.Tensor:
+    """z_mod ~ Bernoulli(1 - p_drop), and 0 wherever the sample has no depth at all."""
+    keep = torch.rand(avail.shape, generator=generator, device=avail.device) >= p_drop
+    return (avail.bool() & keep).long()
+
+
 class CoreVLA(nn.Module):
     def __init__(self, cfg: PolicyConfig, backbone: nn.Module | None = None):
         super().__init__()
@@ -133,9 +140,7 @@ class CoreVLA(nn.Module):
             depth = torch.stack([batch["depth"][c] for c in cfg.cameras], dim=1)
         else:
             avail = torch.zeros_like(avail)
-        # modality dropout: z_mod ~ Bernoulli(1 - p_drop), only where depth is there at all
-        keep = torch.rand(B, generator=generator, device=dev) >= cfg.p_drop
-        z_mod = (avail & keep).long()
+        z_mod = modality_dropout(avail, cfg.p_drop, generator)
         prep = self.prepare(images, self.norm_state(batch["state"]), z_mod, depth,
                             prompts=batch.get("prompt"), ids=batch.get("prompt_ids"),
                             id_mask=batch.get("prompt_mask"))

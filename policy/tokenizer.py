@@ -13,7 +13,7 @@ import zlib
 import torch
 
 PAD, BOS, UNK = 0, 1, 2
-WORDS = tuple(
+WORDS = (  # noqa: SIM905 (a word list reads better as text)
     "a an the and then with to of from in on into onto at by up down over under it its "
     "pick place put take move push pull lift drop grasp grab release hold open close "
     "fold unfold flatten half corner edge side left right both arm arms hand gripper "
@@ -21,7 +21,7 @@ WORDS = tuple(
     "basket plate bowl cup box table tray drawer top bottom upper lower layer front back "
     "near far center middle red green blue yellow white black small large big cube block "
     "object objects first second next stack insert transfer handover pour wipe"
-).split()  # noqa: SIM905
+).split()
 
 
 class Tokenizer:

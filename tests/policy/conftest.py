@@ -51,6 +51,15 @@ def prepare(model, B: int = 1, seed: int = 0, z_mod=1, depth_scale: float = 1.0)
     return model.prepare(images, b["state"], z.long(), depth, prompts=b["prompt"])
 
 
+@pytest.fixture(autouse=True)
+def one_thread():
+    # the shared 2-core machine is loaded: one intra-op thread avoids spin-wait stalls
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 @pytest.fixture
 def small():
     return small_model()
