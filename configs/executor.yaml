@@ -25,7 +25,8 @@ limits:
     enabled: true
     pairs: [[left_arm, right_arm], [left_arm, table], [right_arm, table]]
     table_geoms: [table]
-    min_distance: 0.03   # m
+    min_distance: 0.03   # m the arms keep from each other
+    table_min_distance: 0.001  # m from the table: the fold grasp has the finger tips 2 mm above it
     detection_distance: 0.10
     gain: 0.5            # share of the gap above min_distance that may close per step
   ee:

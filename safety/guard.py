@@ -41,6 +41,8 @@ class CommandGuard:
         self.max_dstep = np.asarray(amax, float) * dt * dt * (1 + rate_tolerance)
         self.check_acceleration = check_acceleration
         self.dt = dt
+        self._mid, self._half = (self.hi + self.lo) / 2, (self.hi - self.lo) / 2
+        self._prev_step = np.zeros_like(self.lo)
         self.names = names or [f"joint {i}" for i in range(len(self.lo))]
         self.prev: np.ndarray | None = None
         self.prev2: np.ndarray | None = None
@@ -49,8 +51,22 @@ class CommandGuard:
         """Start from the measured pose, at rest."""
         self.prev = np.array(q, float)
         self.prev2 = self.prev.copy()
+        self._prev_step[:] = 0.0
 
     def check(self, q: np.ndarray) -> Verdict:
+        """One fused test on the hot path (NaN fails every comparison); the slow path
+        below only runs to name what failed."""
+        if q.shape == self.lo.shape and self.prev is not None:
+            step = q - self.prev
+            fine = np.abs(q - self._mid) <= self._half
+            fine &= np.abs(step) <= self.max_step
+            if self.check_acceleration:
+                fine &= np.abs(step - self._prev_step) <= self.max_dstep
+            if fine.all():
+                return OK
+        return self._diagnose(q)
+
+    def _diagnose(self, q: np.ndarray) -> Verdict:
         if q.shape != self.lo.shape:
             return Verdict(False, "guard_nan", f"command has shape {q.shape}, not {self.lo.shape}")
         if not np.all(np.isfinite(q)):
@@ -85,3 +101,4 @@ class CommandGuard:
             self.reset(q)
             return
         self.prev2, self.prev = self.prev, np.array(q, float)
+        np.subtract(self.prev, self.prev2, out=self._prev_step)

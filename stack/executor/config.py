@@ -62,7 +62,8 @@ class CollisionConfig:
         ]
     )
     table_geoms: list[str] = field(default_factory=lambda: ["table"])
-    min_distance: float = 0.03  # m, the margin the arms keep
+    min_distance: float = 0.03  # m, the margin the arms keep from each other
+    table_min_distance: float = 0.001  # m, from the table (fold grasps: tips 2 mm above it)
     detection_distance: float = 0.10  # m, constraints switch on inside this distance
     gain: float = 0.5  # fraction of the remaining gap that may close per step
 
@@ -74,8 +75,9 @@ class CollisionConfig:
                     f"collision pair ({a}, {b}) is not valid: use two different groups of "
                     "left_arm, right_arm, table"
                 )
-        if not (0 <= self.min_distance < self.detection_distance):
-            raise ValueError("collision needs 0 <= min_distance < detection_distance")
+        for name in ("min_distance", "table_min_distance"):
+            if not (0 <= getattr(self, name) < self.detection_distance):
+                raise ValueError(f"collision needs 0 <= {name} < detection_distance")
         _fraction("collision.gain", self.gain)
 
 

@@ -104,7 +104,9 @@ class LimitsFilter:
                 {jnames[j]: desc.vmax[ARM][i] * cfg.velocity_scale for i, j in enumerate(arm_jnt)},
             ),
         ]
-        self.collision: mink.CollisionAvoidanceLimit | None = None
+        # One mink limit per kind of pair: the arms keep `min_distance` from each other,
+        # the table only `table_min_distance` (grasping on it needs the fingers close).
+        self.collisions: list[tuple[mink.CollisionAvoidanceLimit, float]] = []
         col = cfg.collision
         if col.enabled and col.pairs:
             groups: dict[str, list[int]] = {}
@@ -119,14 +121,21 @@ class LimitsFilter:
                     "limits.collision.table_geoms to the table's geom names"
                 )
             groups["table"] = [gnames.index(g) for g in col.table_geoms]
-            self.collision = mink.CollisionAvoidanceLimit(
-                m,
-                [(groups[a], groups[b]) for a, b in col.pairs],
-                gain=col.gain,
-                minimum_distance_from_collisions=col.min_distance,
-                collision_detection_distance=col.detection_distance,
-            )
-            self.limits.append(self.collision)
+            for table, dmin in ((False, col.min_distance), (True, col.table_min_distance)):
+                pairs = [
+                    (groups[a], groups[b]) for a, b in col.pairs if ("table" in (a, b)) == table
+                ]
+                if not pairs:
+                    continue
+                limit = mink.CollisionAvoidanceLimit(
+                    m,
+                    pairs,
+                    gain=col.gain,
+                    minimum_distance_from_collisions=dmin,
+                    collision_detection_distance=col.detection_distance,
+                )
+                self.collisions.append((limit, dmin))
+                self.limits.append(limit)
         frozen = sorted(set(range(m.nv)) - set(self.vadr.tolist()))
         self.constraints = [mink.DofFreezingTask(m, dof_indices=frozen)] if frozen else []
         self.tasks: list = [self.posture]
@@ -200,16 +209,23 @@ class LimitsFilter:
     def _collision_rows(self) -> tuple[np.ndarray, np.ndarray] | None:
         """mink's collision rows that are live (a pair inside the detection distance)."""
         self.nearest, self.collision_active = math.nan, False
-        if self.collision is None:
+        rows, bounds = [], []
+        for limit, dmin in self.collisions:
+            c = limit.compute_qp_inequalities(self.configuration, self.dt)
+            live = np.isfinite(c.h)
+            if live.any():
+                h = c.h[live] * self.dt  # mink 1.3 states this bound per second; QP: per step
+                self._near(h, dmin)
+                rows.append(c.G[live][:, self.vadr])
+                bounds.append(h)
+        if not rows:
             return None
-        c = self.collision.compute_qp_inequalities(self.configuration, self.dt)
-        live = np.isfinite(c.h)
-        if not live.any():
-            return None
-        col = self.cfg.collision
-        h = c.h[live] * self.dt  # mink 1.3 states this bound per second; the QP is per step
-        self.nearest = float(col.min_distance + max(h.min(), 0.0) / col.gain)
-        return np.ascontiguousarray(c.G[live][:, self.vadr]), h
+        return np.ascontiguousarray(np.vstack(rows)), np.concatenate(bounds)
+
+    def _near(self, h: np.ndarray, dmin: float) -> None:
+        """The nearest live pair's distance, read back from its bound gain (d - dmin)."""
+        d = dmin + max(float(h.min()), 0.0) / self.cfg.collision.gain
+        self.nearest = d if math.isnan(self.nearest) else min(self.nearest, d)
 
     def _solve_posture(self, target_arm: np.ndarray) -> np.ndarray | None:
         """The posture task's step, cut to the limits. Its Hessian is a multiple of the
@@ -242,21 +258,21 @@ class LimitsFilter:
         problem = mink.build_ik(
             self.configuration, self.tasks, self.dt, self.cfg.damping, self.limits, self.constraints
         )
-        if self.collision is not None:  # per second in mink 1.3, per step in the QP
-            problem.h[-self.collision.max_num_contacts :] *= self.dt
+        n = sum(limit.max_num_contacts for limit, _ in self.collisions)
+        if n:  # the collision rows come last; per second in mink 1.3, per step in the QP
+            problem.h[-n:] *= self.dt
         result = qpsolvers.solve_problem(problem, solver="daqp")
         if not result.found:
             return None
         dq = result.x[self.vadr]
-        if self.collision is not None:
-            n = self.collision.max_num_contacts
-            G, h = problem.G[-n:], problem.h[-n:]
+        self.nearest, self.collision_active = math.nan, False
+        start = len(problem.h) - n
+        for limit, dmin in self.collisions:
+            G = problem.G[start : start + limit.max_num_contacts]
+            h = problem.h[start : start + limit.max_num_contacts]
+            start += limit.max_num_contacts
             live = np.isfinite(h)
-            self.collision_active = bool(np.any(G[live] @ result.x >= h[live] - 1e-9))
-            col = self.cfg.collision
-            self.nearest = (
-                float(col.min_distance + max(h[live].min(), 0.0) / col.gain)
-                if live.any()
-                else math.nan
-            )
+            if live.any():
+                self._near(h[live], dmin)
+                self.collision_active |= bool(np.any(G[live] @ result.x >= h[live] - 1e-9))
         return dq

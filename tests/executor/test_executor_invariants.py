@@ -143,7 +143,7 @@ def test_two_arms_driven_at_each_other_stop_at_the_margin(desc, arms_model):
     d_path = np.array([dist.arms(q) for q in trace.limited[::2]])
     d = np.array([dist.arms(q) for q in trace.commands[::2]])
     assert d_path.min() >= m - 0.0015  # the limited path: within the linearization's error
-    assert d.min() >= m - 0.01  # the command: ruckig's chord may cut the path's corner
+    assert d.min() >= m - 0.006  # the command: ruckig's chord may cut the path's corner
     assert d[-1] < m + 0.02  # they did close in up to the margin
     assert any(e.kind == "collision_margin" for e in trace.events)
 
@@ -159,9 +159,10 @@ def test_an_arm_pushed_into_the_table_stops_above_it(desc, arms_model):
         return np.tile(target, (H1, 1)).astype(np.float32)
 
     trace = run(cfg, desc, arms_model, source, steps=150, delay=0)
-    m = cfg.limits.collision.min_distance
+    m = cfg.limits.collision.table_min_distance
     assert min(dist.table_min(q) for q in trace.limited[::2]) >= m - 0.0015
-    assert min(dist.table_min(q) for q in trace.commands[::2]) >= m - 0.01
+    # a full-speed dive: ruckig's chord from the lagging command cuts the path's corner
+    assert min(dist.table_min(q) for q in trace.commands[::2]) >= m - 0.006
 
 
 def test_safe_hold_brakes_to_rest_within_the_bounds_and_resume_follows_again(desc, arms_model):
