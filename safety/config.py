@@ -163,8 +163,11 @@ class SafetyConfig:
     # Which joints move each camera: a frozen image is only judged while they move
     # (a wrist camera sees a still scene while the other arm works).
     motion_joints: dict[str, list[int]] = field(default_factory=_default_motion_joints)
+    # A failed stream counts as recovered (one sensor_ok event) after this long of health.
+    recovered_after_s: float = 0.5
 
     def __post_init__(self) -> None:
+        _positive("safety", recovered_after_s=self.recovered_after_s)
         for cam, idx in self.motion_joints.items():
             if not idx or any(not 0 <= i < 14 for i in idx):
                 raise ValueError(f"motion_joints.{cam} must list joint indices 0..13, got {idx}")

@@ -2,7 +2,8 @@
 
 Streams are named `{cam}/rgb`, `{cam}/depth`, `joints` and `link` (the recording's
 `/health/{stream}` entities). A stream that fails raises one event of its kind, and one
-`sensor_ok` event when it is fully healthy again; in between it stays quiet.
+`sensor_ok` event once it has been fully healthy for `recovered_after_s`; in between it
+stays quiet, however often it flickers.
 The observation is read by duck typing (stamp, qpos, qvel, cams[cam].rgb/.rgb_stamp/
 .depth/.depth_stamp: robots.aloha.interface.Observation), so safety/ needs no stack.
 """
@@ -72,7 +73,7 @@ class HealthMonitor:
         self._link = LinkMonitor(cfg.link)
         all_joints = list(range(len(self._joints.lower)))
         self._motion = {c: _index(cfg.motion_joints.get(c, all_joints)) for c in self.cams}
-        self._failed: dict[str, float] = {}  # stream -> when it failed
+        self._failed: dict[str, list[float]] = {}  # stream -> [failed at, ok since]
 
     def update(self, t: float, obs: Any, link: Any | None = None) -> HealthReport:
         """`t`: the robot clock now (robot.now()); `link`: the backend's LinkHealth."""
@@ -96,14 +97,26 @@ class HealthMonitor:
         return mon.update(t, frame, stamp, None if q is None else q[self._motion[cam]])
 
     def _transitions(self, t: float, streams: dict[str, HealthState]) -> list[ev.Event]:
+        """One event when a stream fails; one when it has been ok for `recovered_after_s`
+        without a break (a flickering stream reports once, not at every flicker)."""
         out = []
         for name, s in streams.items():
-            if s.failed and name not in self._failed:
-                self._failed[name] = t
-                out.append(ev.Event(t, ev.stream_failed_kind(name, s.cause), f"{name}: {s.reason}"))
-            elif s.ok and name in self._failed:
-                since = self._failed.pop(name)
-                out.append(ev.Event(t, ev.SENSOR_OK, f"{name} healthy after {t - since:.2f} s"))
+            rec = self._failed.get(name)
+            if rec is None:
+                if s.failed:
+                    self._failed[name] = [t, math.nan]
+                    kind = ev.stream_failed_kind(name, s.cause)
+                    out.append(ev.Event(t, kind, f"{name}: {s.reason}"))
+                continue
+            if not s.ok:
+                rec[1] = math.nan
+                continue
+            if math.isnan(rec[1]):
+                rec[1] = t
+            if t - rec[1] >= self.cfg.recovered_after_s - 1e-9:
+                del self._failed[name]
+                out.append(ev.Event(t, ev.SENSOR_OK, f"{name} healthy again, "
+                                    f"{rec[1] - rec[0]:.2f} s after it failed"))
         return out
 
 

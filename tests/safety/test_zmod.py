@@ -76,4 +76,7 @@ def test_depth_flicker_at_the_sensor_switches_z_mod_twice_at_most():
     zs = [d.z_mod for d in log]
     switches = sum(a != b for a, b in zip(zs[:-1], zs[1:], strict=True))
     assert switches == 2 and zs[-1] == 1
+    # The stream's own events do not flicker either: one failure, one recovery.
+    assert [e.kind for e in safety.history] == ["depth_invalid", "z_mod_off", "sensor_ok",
+                                                "z_mod_on"]
     assert zs.index(0) * DT <= 1.0 + 0.1 + 1e-9
