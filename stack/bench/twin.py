@@ -87,8 +87,8 @@ def run() -> dict:
     for task in twin.task_names():
         try:
             rtf[task], step_ms[task] = _realtime_factor(task)
-        except (ImportError, NotImplementedError, ValueError) as exc:
-            notes.append(f"{task}: not measured ({exc})")
+        except Exception as exc:  # a task under construction must not sink the others' figures
+            notes.append(f"{task}: not measured ({type(exc).__name__}: {exc})")
     figures = {
         "physics_realtime_factor": {k: round(v, 2) for k, v in rtf.items()},
         "physics_step_ms": {k: round(v, 3) for k, v in step_ms.items()},
