@@ -11,6 +11,7 @@ different policy, requests fail with `RemotePolicyError` rather than mixing chun
 
 from __future__ import annotations
 
+import atexit
 import itertools
 import re
 import time
@@ -60,6 +61,7 @@ class RemotePolicy:
         self._session = session
         self._key = keys.policy_infer(meta["name"])
         self._ids = itertools.count(1)
+        atexit.register(self.close)  # an open session can hang interpreter exit
 
     name = property(lambda self: self.meta["name"])
     cameras = property(lambda self: list(self.meta["cameras"]))
@@ -121,6 +123,7 @@ class RemotePolicy:
         return {"actions": np.array(out["actions"]), "routing": out["routing"], "timing": timing}
 
     def close(self) -> None:
+        atexit.unregister(self.close)
         if not self._session.is_closed():
             self._session.close()
 
@@ -156,7 +159,7 @@ def connect_policy(
     endpoint, name = parse_spec(spec)
     session = open_session(cfg, listen=[], connect=[endpoint])
     try:
-        meta = _ask_meta(session, endpoint, name, max(timeout_s, 1.0))
+        meta = _ask_meta(session, endpoint, name, max(timeout_s, 0.5))
     except BaseException:
         session.close()
         raise

@@ -12,6 +12,7 @@ with an error reply naming the problem, and counted; the server carries on.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import hashlib
 import queue
@@ -61,9 +62,13 @@ class PolicyServer:
         self._worker = threading.Thread(target=self._work, name=f"policy-{name}", daemon=True)
         self._worker.start()
         self._meta_key, self._infer_key = keys.policy_meta(name), keys.policy_infer(name)
-        self._meta_q = session.declare_queryable(self._meta_key, self._on_meta)
-        self._infer_q = session.declare_queryable(self._infer_key, self._on_infer)
+        # Direct callbacks: they run on zenoh's thread (both are quick) rather than on a
+        # Python thread of zenoh's own, which would also keep the interpreter from exiting.
+        self._meta_q = session.declare_queryable(self._meta_key, _direct(self._on_meta))
+        self._infer_q = session.declare_queryable(self._infer_key, _direct(self._on_infer))
         self._alive = session.liveliness().declare_token(keys.policy_alive(name))
+        atexit.register(self.close)
+        self._closed = False
 
     # zenoh's threads: never block here.
     def _on_meta(self, query: zenoh.Query) -> None:
@@ -123,6 +128,10 @@ class PolicyServer:
             self.last_error = message
 
     def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        atexit.unregister(self.close)
         for entity in (self._alive, self._infer_q, self._meta_q):
             with contextlib.suppress(zenoh.ZError):
                 entity.undeclare()
@@ -136,6 +145,10 @@ class PolicyServer:
 
     def __exit__(self, *_exc: object) -> None:
         self.close()
+
+
+def _direct(fn: Any) -> Any:
+    return zenoh.handlers.Callback(fn, indirect=False)
 
 
 def serve_policy(

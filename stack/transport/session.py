@@ -150,7 +150,9 @@ def zenoh_config(
         entries["transport/auth/usrpwd/dictionary_file"] = str(
             _must_exist(cfg.auth.dictionary_file, "auth.dictionary_file")
         )
-    if cfg.access_control:
+    if cfg.access_control and listen:
+        # The ACL guards what others may do to a listener (where the bus is exposed);
+        # a session that only connects would otherwise deny itself its own queries.
         entries["access_control"] = cfg.access_control
     zc = zenoh.Config()
     for key, value in entries.items():

@@ -167,7 +167,9 @@ class RobotWatcher:
         self.rejected: Counter[str] = Counter()
         self._on_message = on_message
         self._subs = [
-            session.declare_subscriber(keys.robot(robot_id, s), self._on_sample)
+            session.declare_subscriber(
+                keys.robot(robot_id, s), zenoh.handlers.Callback(self._on_sample, indirect=False)
+            )
             for s in ("state", "cmd", "health", "cams/*/rgb", "cams/*/depth")
         ]
 

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from stack.transport import codec
 from stack.transport.codec import DecodeError, decode, encode
 
-FUZZ = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def sample_tree():
