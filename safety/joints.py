@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from safety.config import JointsConfig
-from safety.health import OK, HealthState, check, failed
+from safety.health import OK, HealthState, failed
 
 
 class JointMonitor:
@@ -67,10 +67,13 @@ class JointMonitor:
             ratio = step / (self._jump * dt + self.cfg.jump_slack)
             i = int(np.argmax(ratio))
             if ratio[i] > 0.5:
-                state = check("implausible", f"{self.names[i]} moved {step[i]:.3f} in {dt:.3f} s, "
-                              "a share of what a motor can do of", float(ratio[i]), 0.5, 1.0)
-                if state.failed:
-                    return state  # not accepted as the new reference
+                r = float(ratio[i])
+                why = (f"{self.names[i]} moved {step[i]:.3f} in {dt:.3f} s: {r:.2f} of the most "
+                       f"its motor can ({self.cfg.jump_factor:g} x v_max x dt + "
+                       f"{self.cfg.jump_slack:g})")
+                if r >= 1.0:
+                    return failed("implausible", why)  # not accepted as the new reference
+                state = HealthState("degraded", 2.0 * (1.0 - r), why, "implausible")
         if self._q is None or stamp > self._stamp:
             self._q, self._stamp = q.copy(), stamp
         return state
