@@ -84,7 +84,9 @@ class DepthConfig(StreamConfig):
         if "*" not in self.valid:
             raise ValueError('depth.valid needs a "*" entry for the cameras not named')
         for cam, (ok, fail) in self.valid.items():
-            _ordered("depth", f"valid.{cam} failed bound", fail, "its ok bound", ok)
+            if not 0 <= fail < ok <= 1:
+                raise ValueError(f"depth.valid.{cam} must be [ok, failed] shares with "
+                                 f"1 >= ok > failed >= 0, got [{ok}, {fail}]")
         _ordered("depth", "out_of_range_ok", self.out_of_range_ok,
                  "out_of_range_failed", self.out_of_range_failed)
         _ordered("depth", "noise_ok_m", self.noise_ok_m, "noise_failed_m", self.noise_failed_m)
