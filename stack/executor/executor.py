@@ -36,6 +36,7 @@ from stack.executor.stats import ExecutorStats
 from stack.step import SafetyEvent
 
 JOINT_NAMES = [f"{s} {n}" for s in SIDES for n in (*ARM_JOINTS, "gripper")]
+START_TOLERANCE = 0.03  # how far past a range bound a start reading may be (sensor noise)
 
 
 def warmup_observation(policy, desc: JointLimits) -> dict:
@@ -112,7 +113,14 @@ class Executor:
         self.holding = False
         self._collision_was_active = False
         lo, hi = np.asarray(self.desc.lo, float), np.asarray(self.desc.hi, float)
-        self._hold_pose = np.clip(q, lo, hi)
+        outside = np.maximum(lo - q, q - hi)
+        if np.any(outside > START_TOLERANCE):
+            i = int(np.argmax(outside))
+            raise ValueError(
+                f"the robot starts with {JOINT_NAMES[i]} at {q[i]:.3f}, outside its range "
+                f"[{lo[i]:.3f}, {hi[i]:.3f}]: move it inside or fix the robot description"
+            )
+        self._hold_pose = np.clip(q, lo, hi)  # a reading just past a bound: hold the bound
         self._target[:] = self._hold_pose
         self.limits.reset(self._hold_pose)
         self.smoother.reset(self._hold_pose)

@@ -216,3 +216,17 @@ def test_same_seed_same_commands(desc, arms_model):
     a = run(cfg, desc, arms_model, jumps(5), steps=60).commands
     b = run(cfg, desc, arms_model, jumps(5), steps=60).commands
     np.testing.assert_array_equal(a, b)
+
+
+def test_a_start_outside_the_ranges_is_refused_with_a_clear_message(desc, arms_model, cfg):
+    ex = Executor(cfg, desc, arms_model)
+    q = np.asarray(desc.home, float).copy()
+    q[1] = desc.hi[1] + 0.3
+    with pytest.raises(ValueError, match="left shoulder .* outside its range"):
+        ex.reset(q)
+    q[1] = desc.hi[1] + 0.01  # a reading just past the bound: starts at the bound...
+    ex.reset(q)
+    steps = [ex.step(k, q).q_command[1] for k in range(30)]
+    assert desc.hi[1] - 1e-3 <= steps[0] <= desc.hi[1]
+    # ...and eases back inside the range margin, without a jump
+    assert np.all(np.diff(steps) <= 0) and steps[-1] < desc.hi[1] - 0.01
