@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from safety.guard import CommandGuard
+from stack.errors import UserError
 from stack.executor.blending import Chunk, make_blender
 from stack.executor.config import ExecutorConfig
 from stack.executor.limits import LimitsFilter
@@ -105,7 +106,7 @@ class Executor:
         """Cold start: hold the measured pose (never zeros or a mean) until a chunk is usable."""
         q = np.asarray(q_measured, float)
         if q.shape != (14,) or not np.all(np.isfinite(q)):
-            raise ValueError("executor reset needs the 14 measured joint positions, all finite")
+            raise UserError("executor reset needs the 14 measured joint positions, all finite")
         self.blender.reset()
         self.schedule.reset()
         self._guide = None
@@ -116,7 +117,7 @@ class Executor:
         outside = np.maximum(lo - q, q - hi)
         if np.any(outside > START_TOLERANCE):
             i = int(np.argmax(outside))
-            raise ValueError(
+            raise UserError(
                 f"the robot starts with {JOINT_NAMES[i]} at {q[i]:.3f}, outside its range "
                 f"[{lo[i]:.3f}, {hi[i]:.3f}]: move it inside or fix the robot description"
             )

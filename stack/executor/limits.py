@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 import qpsolvers
 
+from stack.errors import UserError
 from stack.executor.config import LimitsConfig
 from stack.executor.robot import ARM, ARM_JOINTS, GRIPPERS, SIDES, JointLimits
 
@@ -35,7 +36,7 @@ def _find_one(names: list[str], suffixes: tuple[str, ...], what: str) -> int:
     hits = [i for i, n in enumerate(names) if n.endswith(suffixes)]
     if len(hits) != 1:
         found = "none" if not hits else ", ".join(names[i] for i in hits)
-        raise ValueError(f"the limits model needs exactly one {what} (found {found})")
+        raise UserError(f"the limits model needs exactly one {what} (found {found})")
     return hits[0]
 
 
@@ -90,7 +91,7 @@ class LimitsFilter:
         self.lo_arm = lo[ARM] + cfg.range_margin
         self.hi_arm = hi[ARM] - cfg.range_margin
         if np.any(self.lo_arm >= self.hi_arm):
-            raise ValueError("limits.range_margin leaves no room inside a joint range: lower it")
+            raise UserError("limits.range_margin leaves no room inside a joint range: lower it")
         self.arm_step = np.asarray(desc.vmax, float)[ARM] * cfg.velocity_scale * control_dt
 
         self.configuration = mink.Configuration(m, self.q)
@@ -116,7 +117,7 @@ class LimitsFilter:
             gnames = [m.geom(g).name for g in range(m.ngeom)]
             missing = [g for g in col.table_geoms if g not in gnames]
             if missing:
-                raise ValueError(
+                raise UserError(
                     f"table geom {missing[0]!r} is not in the limits model: set "
                     "limits.collision.table_geoms to the table's geom names"
                 )

@@ -11,6 +11,8 @@ from typing import Protocol
 
 import numpy as np
 
+from stack.errors import UserError
+
 ARM_JOINTS = ("waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotate")
 SIDES = ("left", "right")
 ARM = np.r_[0:6, 7:13]  # arm entries of the 14-vector (radians)
@@ -33,9 +35,9 @@ def check_limits(desc: JointLimits) -> None:
     for name in ("lo", "hi", "vmax", "amax", "jmax", "home"):
         a = np.asarray(getattr(desc, name, None), dtype=float)
         if a.shape != (14,) or not np.all(np.isfinite(a)):
-            raise ValueError(f"robot description field {name} must be 14 finite numbers")
+            raise UserError(f"robot description field {name} must be 14 finite numbers")
     if np.any(np.asarray(desc.lo) >= np.asarray(desc.hi)):
-        raise ValueError("robot description has a joint with lo >= hi")
+        raise UserError("robot description has a joint with lo >= hi")
     for name in ("vmax", "amax", "jmax"):
         if np.any(np.asarray(getattr(desc, name)) <= 0):
-            raise ValueError(f"robot description field {name} must be positive")
+            raise UserError(f"robot description field {name} must be positive")

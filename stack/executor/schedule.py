@@ -14,13 +14,14 @@ from collections.abc import Callable
 
 import numpy as np
 
+from stack.errors import UserError
 from stack.executor.config import LatencyConfig
 
 
 class LatencyModel:
     def __init__(self, cfg: LatencyConfig, control_dt: float, seed: int = 0) -> None:
         if not (control_dt > 0):
-            raise ValueError(f"control_dt must be positive, got {control_dt}")
+            raise UserError(f"control_dt must be positive, got {control_dt}")
         self.cfg = cfg
         self.dt = control_dt
         self.seconds: float | None = None if cfg.seconds == "auto" else float(cfg.seconds)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from stack.errors import UserError
 from stack.executor import Executor, ExecutorConfig
 from stack.executor.robot import ARM
 from tests.executor.drive import Distances, run
@@ -222,7 +223,7 @@ def test_a_start_outside_the_ranges_is_refused_with_a_clear_message(desc, arms_m
     ex = Executor(cfg, desc, arms_model)
     q = np.asarray(desc.home, float).copy()
     q[1] = desc.hi[1] + 0.3
-    with pytest.raises(ValueError, match="left shoulder .* outside its range"):
+    with pytest.raises(UserError, match="left shoulder .* outside its range"):
         ex.reset(q)
     q[1] = desc.hi[1] + 0.01  # a reading just past the bound: starts at the bound...
     ex.reset(q)
