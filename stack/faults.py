@@ -151,7 +151,7 @@ def parse_fault(spec: str, cameras: Sequence[str] = CAMERAS) -> Fault:
             limit = "in (0, 1]" if k.fraction else "nonzero" if k.signed else "> 0"
             raise _bad(spec, f"{name} value {value:g} must be {limit}")
     elif k.value == "required":
-        raise _bad(spec, f"{domain} fault '{name}' needs a value: {name}=VALUE ({k.help})")
+        raise _bad(spec, f"{domain} fault '{name}' needs a value, {name}=VALUE: {k.help}")
     else:
         value = k.default
     return Fault(spec=text, domain=domain, target=target, kind=name, value=value,
