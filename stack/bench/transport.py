@@ -21,7 +21,7 @@ import numpy as np
 
 CAMERAS = ("cam_high", "cam_left_wrist", "cam_right_wrist")
 SIDE = 224
-HORIZON = 16
+HORIZON = 17  # rows of a chunk (H + 1), as on the policy face
 WARMUP = 30
 BLOCK = 50
 BLOCKS = 6  # per protocol: 300 round trips each
@@ -31,7 +31,7 @@ class EchoPolicy:
     """A policy face whose chunk is the state repeated: zero inference time."""
 
     cameras = list(CAMERAS)
-    image_size = [SIDE, SIDE]
+    image_size = SIDE
     action_dim = 14
     horizon = HORIZON
     supports_guidance = False
@@ -39,7 +39,7 @@ class EchoPolicy:
 
     def infer(self, obs: dict, z_mod: int = 1, seed: int = 0, guide: dict | None = None) -> dict:
         state = np.asarray(obs["state"], dtype=np.float32)
-        actions = np.broadcast_to(state, (HORIZON + 1, 14)).copy()
+        actions = np.broadcast_to(state, (HORIZON, 14)).copy()
         routing = [
             {"layer": i, "selected": np.arange(8, dtype=np.int64),
              "experts": np.zeros(8, dtype=np.int64), "n_general": 8, "n_modality": 4}

@@ -44,7 +44,8 @@ def policy_meta(policy: Any, name: str, identity: str = "") -> dict[str, Any]:
         "cameras": [str(c) for c in policy.cameras],
         "image_size": _plain(policy.image_size),
         "action_dim": int(getattr(policy, "action_dim", 14)),
-        "horizon": int(policy.horizon),
+        "state_dim": int(getattr(policy, "state_dim", getattr(policy, "action_dim", 14))),
+        "horizon": int(policy.horizon),  # rows of a chunk (H + 1), as the policy face says
         "supports_guidance": bool(getattr(policy, "supports_guidance", False)),
         "num_action_tokens": _plain(getattr(policy, "num_action_tokens", None)),
         "capacity_ratio": _plain(getattr(policy, "capacity_ratio", None)),
@@ -62,7 +63,7 @@ def check_meta(tree: Any) -> dict[str, Any]:
     _require(m.get("v") == VERSION, f"meta: protocol version {m.get('v')!r}, expected {VERSION}")
     cams = m.get("cameras")
     _require(isinstance(cams, list) and all(_is_name(c) for c in cams), "meta: bad 'cameras'")
-    for key in ("action_dim", "horizon"):
+    for key in ("action_dim", "state_dim", "horizon"):
         _require(type(m.get(key)) is int and 0 < m[key] <= 4096, f"meta: bad '{key}'")
     _require(isinstance(m.get("name"), str), "meta: bad 'name'")
     _require(isinstance(m.get("fingerprint"), str), "meta: bad 'fingerprint'")
@@ -120,8 +121,8 @@ def _check_obs(obs: Any, meta: dict[str, Any]) -> dict[str, Any]:
             if ndim == 3 and frame.shape[2] != 3:
                 raise DecodeError(f"obs.{kind}.{cam}: expected H x W x 3, got {frame.shape}")
     state = _array(o["state"], "obs.state", np.float32, ndim=1)
-    if state.shape != (meta["action_dim"],):
-        raise DecodeError(f"obs.state: expected {meta['action_dim']} values, got {state.shape}")
+    if state.shape != (meta["state_dim"],):
+        raise DecodeError(f"obs.state: expected {meta['state_dim']} values, got {state.shape}")
     if not (isinstance(o["prompt"], str) and len(o["prompt"]) <= MAX_PROMPT_CHARS):
         raise DecodeError(f"obs.prompt: must be a string of at most {MAX_PROMPT_CHARS} characters")
     return o
@@ -130,7 +131,7 @@ def _check_obs(obs: Any, meta: dict[str, Any]) -> dict[str, Any]:
 def _check_guide(guide: Any, meta: dict[str, Any]) -> dict[str, Any]:
     g = _mapping(guide, "guide")
     _require(set(g) == {"actions", "weights", "max_weight"}, "guide: wrong set of fields")
-    rows = meta["horizon"] + 1
+    rows = meta["horizon"]
     a = _array(g["actions"], "guide.actions", np.float32, ndim=2)
     _require(a.shape == (rows, meta["action_dim"]),
              f"guide.actions: expected {(rows, meta['action_dim'])}, got {a.shape}")
@@ -146,6 +147,9 @@ def _check_guide(guide: Any, meta: dict[str, Any]) -> dict[str, Any]:
 
 
 def encode_reply(request_id: int, out: dict, timing: dict[str, float], fingerprint: str) -> bytes:
+    own = out.get("timing") or {}
+    timing = {**{f"policy_{k}": float(v) for k, v in own.items()
+                 if isinstance(v, (int, float, np.number)) and math.isfinite(v)}, **timing}
     return encode(
         {"v": VERSION, "id": request_id, "fingerprint": fingerprint,
          "actions": np.asarray(out["actions"]), "routing": list(out.get("routing") or []),
@@ -159,7 +163,7 @@ def decode_reply(data: bytes, meta: dict[str, Any], request_id: int) -> dict[str
              "reply: wrong set of fields")
     _require(r["id"] == request_id, f"reply: answers request {r['id']!r}, not {request_id}")
     a = _array(r["actions"], "reply.actions", np.float32, ndim=2)
-    rows = meta["horizon"] + 1
+    rows = meta["horizon"]
     _require(a.shape == (rows, meta["action_dim"]),
              f"reply.actions: expected {(rows, meta['action_dim'])}, got {a.shape}")
     _require(isinstance(r["routing"], list) and all(isinstance(x, dict) for x in r["routing"]),

@@ -27,8 +27,8 @@ def test_remote_chunks_are_bit_identical_to_local(endpoint, server_process):
     server_process(endpoint).start()
     local = ToyPolicy()
     with connect_policy(f"zenoh:{endpoint}", timeout_s=5.0) as remote:
-        assert (remote.name, remote.horizon, remote.action_dim) == ("toy", 8, 14)
-        assert remote.cameras == local.cameras and remote.image_size == [32, 32]
+        assert (remote.name, remote.horizon, remote.action_dim) == ("toy", 9, 14)
+        assert remote.cameras == local.cameras and remote.image_size == 32
         assert remote.supports_guidance and remote.capacity_ratio == 0.5
         guide = {"actions": np.full((9, 14), 0.3, np.float32),
                  "weights": np.linspace(1, 0, 9).astype(np.float32), "max_weight": 0.8}

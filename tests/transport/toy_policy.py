@@ -14,17 +14,18 @@ CAMERAS = ["cam_high", "cam_left_wrist", "cam_right_wrist"]
 
 class ToyPolicy:
     cameras = CAMERAS
-    image_size = [32, 32]
+    image_size = 32
     action_dim = 14
-    horizon = 8
+    horizon = 9  # rows of a chunk (H + 1), as on the policy face
+    state_dim = 14
     supports_guidance = True
     num_action_tokens = 9
     capacity_ratio = 0.5
 
     def __init__(self, weights_seed: int = 7):
         rng = np.random.default_rng(weights_seed)
-        self.w_state = rng.normal(size=(14, (self.horizon + 1) * 14)).astype(np.float32)
-        self.w_cam = rng.normal(size=(len(CAMERAS) * 4, (self.horizon + 1) * 14)).astype(
+        self.w_state = rng.normal(size=(14, self.horizon * 14)).astype(np.float32)
+        self.w_cam = rng.normal(size=(len(CAMERAS) * 4, self.horizon * 14)).astype(
             np.float32
         )
         self.name = f"toy{weights_seed}"
@@ -39,9 +40,9 @@ class ToyPolicy:
             d = obs.get("depth", {}).get(cam)
             if d is not None and z_mod:
                 feats[4 * i + 3] = float(np.nanmean(d))
-        noise = np.random.default_rng(seed).normal(size=(self.horizon + 1, 14)) * 1e-3
+        noise = np.random.default_rng(seed).normal(size=(self.horizon, 14)) * 1e-3
         flat = obs["state"].astype(np.float32) @ self.w_state + feats @ self.w_cam
-        actions = (flat.reshape(self.horizon + 1, 14) * 1e-2 + noise).astype(np.float32)
+        actions = (flat.reshape(self.horizon, 14) * 1e-2 + noise).astype(np.float32)
         if guide is not None:
             w = np.clip(guide["weights"], 0, guide["max_weight"])[:, None]
             actions = (actions + w * (guide["actions"] - actions)).astype(np.float32)
