@@ -244,8 +244,11 @@ def _synthetic_episode(sets: list[str], seed: int, steps: int, horizon: int) -> 
 
 
 def _twin_episode(sets: list[str], policy: str, task: str, seed: int) -> dict:
-    """One episode through the real run loop (stack.assemble), executor figures included
-    when the summary carries them (summary["executor"])."""
+    """One episode through the real run loop (stack.assemble), recorded to a temporary
+    folder; the executor's figures are read back from the recording."""
+    import tempfile
+    from pathlib import Path
+
     from stack.assemble import prepare, run_one
 
     ctx = prepare(
@@ -257,23 +260,36 @@ def _twin_episode(sets: list[str], policy: str, task: str, seed: int) -> dict:
         depth=True,
         realtime=False,
     )
-    summary = run_one(ctx, seed, None, record=False, progress_desc=None)
-    row = {"success": float(bool(summary.get("success"))), "score": float(summary.get("score", 0))}
-    ex = summary.get("executor") or {}
-    for k in ("rms_jerk", "max_seam_speed", "max_seam_policy_jump", "max_speed"):
-        if k in ex:
-            row[k] = ex[k]
-    return row
+    with tempfile.TemporaryDirectory() as tmp:
+        summary = run_one(ctx, seed, Path(tmp), record=True, progress_desc=None)
+        audit = audit_recording(str(Path(tmp) / "episode.rrd"))
+    return {
+        "success": float(bool(summary.get("success"))),
+        "score": float(summary.get("score", 0.0)),
+        "rms_jerk": audit["rms_jerk"],
+        "max_seam_speed": audit["max_arm_speed_at_seams"],
+        "max_seam_policy_jump": audit["max_policy_jump_at_seams"],
+        "max_speed": audit["max_arm_speed"],
+        "limit_violations": float(summary.get("limit_violations", 0)),
+    }
 
 
 if __name__ == "__main__":
     import json
     import sys
 
-    if sys.argv[1:2] == ["compare"]:
+    def say(m):
+        print(m, file=sys.stderr, flush=True)
+
+    if sys.argv[1:2] == ["compare"]:  # compare [HORIZON]: synthetic chunk source
         h = int(sys.argv[2]) if len(sys.argv) > 2 else HORIZON
-        for r in compare_strategies(horizon=h, progress=lambda m: print(m, file=sys.stderr)):
-            print(json.dumps(r))
+        for r in compare_strategies(horizon=h, progress=say):
+            print(json.dumps(r), flush=True)
+    elif sys.argv[1:2] == ["compare-twin"]:  # compare-twin POLICY TASK [EPISODES]
+        n = int(sys.argv[4]) if len(sys.argv) > 4 else 1
+        rows = compare_strategies(policy=sys.argv[2], task=sys.argv[3], episodes=n, progress=say)
+        for r in rows:
+            print(json.dumps(r), flush=True)
     else:
         print(json.dumps(run()))
 
@@ -297,6 +313,9 @@ def audit_recording(path: str) -> dict:
     out_of_range = int(np.sum((q < desc.lo - 1e-9) | (q > desc.hi + 1e-9)))
     target = np.array(rec.column(E.joints("policy"), "Scalars:scalars"), float)
     jumps = np.abs(np.diff(target[:, arm], axis=0)).max(axis=1) if len(target) > 1 else [0.0]
+    # seams after the first (the cold start jumps from the held pose to the first chunk)
+    later = [i for i in seam_rows if i > min(seam_rows)] if seam_rows else []
+    jerk = np.diff(q[:, arm], 3, axis=0) / CONTROL_DT**3
     return {
         "steps": len(q),
         "chunks": len(chunk_steps),
@@ -304,6 +323,10 @@ def audit_recording(path: str) -> dict:
         "max_arm_speed": round(float(speed.max()), 4),
         "max_arm_speed_at_seams": round(float(speed[seam_rows].max()), 4) if seam_rows else 0.0,
         "max_policy_target_jump": round(float(np.max(jumps)), 4),  # rad/step, before limits
+        "max_policy_jump_at_seams": round(float(np.max(np.asarray(jumps)[later])), 4)
+        if later
+        else 0.0,
+        "rms_jerk": round(float(np.sqrt(np.mean(jerk**2))), 3) if len(jerk) else 0.0,
         "steps_over_pi": int(np.sum(speed.max(axis=1) >= np.pi)),
         "all_finite": bool(np.all(np.isfinite(q))),
     }
