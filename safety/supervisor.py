@@ -138,8 +138,9 @@ class Supervisor:
                 self._armed, self._awaiting_since = False, t
                 out.append(ev.Event(t, ev.RESUME, f"healthy for {self.cfg.resume_after_s:g} s "
                                     f"after a {held:.2f} s hold: asking for a fresh chunk"))
-            elif t - self._hold_since > self.cfg.abort_after_s:
-                why = "; ".join(f"{k}: {v}" for k, v in self.causes.items()) or "not yet healthy"
+            elif self.causes and t - self._hold_since > self.cfg.abort_after_s:
+                # (Recovering when the limit passes: the resume window may finish.)
+                why = "; ".join(f"{k}: {v}" for k, v in self.causes.items())
                 self._abort(t, f"safe hold for {t - self._hold_since:.2f} s without recovery "
                             f"(limit {self.cfg.abort_after_s:g} s): {why}", out)
         if self.mode == "run" and self._awaiting_since is not None:

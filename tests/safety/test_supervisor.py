@@ -154,3 +154,10 @@ def test_estop_latches_until_cleared_then_holds_before_resuming():
     d.step(10)
     assert d.log[-1].mode == "run"
     assert d.kinds() == ["estop", "estop_cleared", "resume"]
+
+
+def test_a_hold_recovering_at_the_abort_limit_may_still_resume():
+    d = started(abort_after_s=1.0, resume_after_s=0.5)
+    d.step(45, link=LOST)  # 0.9 s of hold, then healthy: the window ends past 1.0 s
+    d.step(30)
+    assert d.kinds() == ["safe_hold", "resume"] and d.log[-1].mode == "run"
