@@ -4,7 +4,7 @@ Modes (one per step):
 
     run ──cause──▶ hold ──all causes cleared for resume_after_s──▶ run (resumed)
                     │
-                    └──held longer than abort_after_s──▶ abort (final)
+                    └──held past abort_after_s, a cause still active──▶ abort (final)
     any ──estop()──▶ estop (latched until clear_estop(): then hold, then resume)
 
 Causes of a hold, each cleared by evidence of recovery, never by a timer alone:
