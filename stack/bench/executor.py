@@ -16,13 +16,16 @@ real run loop in the twin instead, which also reports success.
 from __future__ import annotations
 
 import gc
+import os
 import time
 from collections.abc import Callable
 
-import numpy as np
+os.environ.setdefault("MUJOCO_GL", "egl")  # the twin comparison renders cameras, headless
 
-from stack.executor import Executor, load_executor_config
-from stack.executor.config import ExecutorConfig
+import numpy as np  # noqa: E402
+
+from stack.executor import Executor, load_executor_config  # noqa: E402
+from stack.executor.config import ExecutorConfig  # noqa: E402
 
 CONTROL_DT = 0.02
 HORIZON = 17  # chunk length of core_tiny (H + 1)
