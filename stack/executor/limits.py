@@ -32,6 +32,37 @@ from stack.executor.robot import ARM, ARM_JOINTS, GRIPPERS, SIDES, JointLimits
 _SLIDE_OR_HINGE = (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE))
 
 
+class _BoxCollisionLimit(mink.CollisionAvoidanceLimit):
+    """mink's collision limit for pairs against a box (the table), with an exact cull.
+
+    mink culls by bounding spheres, which never culls a large flat box: every arm link
+    would reach the narrow phase every step. A point's distance to a box is at least its
+    largest excess over the box's half sizes along the box's axes, so a pair whose other
+    geom's sphere is farther than the detection distance by that measure is skipped.
+    The constraint rows are the same as mink's.
+    """
+
+    def __init__(self, model: mujoco.MjModel, *args, **kwargs) -> None:
+        super().__init__(model, *args, **kwargs)
+        pairs = np.array(self.geom_id_pairs, dtype=int).reshape(-1, 2)
+        box = model.geom_type[pairs] == mujoco.mjtGeom.mjGEOM_BOX
+        self._usable = bool(np.all(box.sum(axis=1) == 1))
+        if self._usable:
+            self.broadphase_min_pairs = 0  # always take the (box) broadphase below
+            self._box = np.where(box[:, 0], pairs[:, 0], pairs[:, 1])
+            self._other = np.where(box[:, 0], pairs[:, 1], pairs[:, 0])
+            self._half = model.geom_size[self._box]
+            self._reach = model.geom_rbound[self._other] + self.collision_detection_distance
+
+    def _broadphase_survivors(self, data: mujoco.MjData) -> np.ndarray:
+        if not self._usable:
+            return super()._broadphase_survivors(data)
+        rot = data.geom_xmat[self._box].reshape(-1, 3, 3)
+        diff = data.geom_xpos[self._other] - data.geom_xpos[self._box]
+        local = np.abs(np.einsum("nij,ni->nj", rot, diff))  # R^T diff: in the box's frame
+        return np.flatnonzero((local - self._half).max(axis=1) <= self._reach)
+
+
 def _find_one(names: list[str], suffixes: tuple[str, ...], what: str) -> int:
     hits = [i for i, n in enumerate(names) if n.endswith(suffixes)]
     if len(hits) != 1:
@@ -128,7 +159,8 @@ class LimitsFilter:
                 ]
                 if not pairs:
                     continue
-                limit = mink.CollisionAvoidanceLimit(
+                kind = _BoxCollisionLimit if table else mink.CollisionAvoidanceLimit
+                limit = kind(
                     m,
                     pairs,
                     gain=col.gain,
