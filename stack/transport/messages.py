@@ -129,17 +129,24 @@ def _check_obs(obs: Any, meta: dict[str, Any]) -> dict[str, Any]:
 
 
 def _check_guide(guide: Any, meta: dict[str, Any]) -> dict[str, Any]:
+    """The real-time-chunking guide: actions and weights, and optionally max_weight and
+    the executor's `frozen` count; passed on to the policy exactly as the executor made it."""
     g = _mapping(guide, "guide")
-    _require(set(g) == {"actions", "weights", "max_weight"}, "guide: wrong set of fields")
+    _require({"actions", "weights"} <= set(g) <= {"actions", "weights", "max_weight", "frozen"},
+             "guide: needs actions and weights (and may have max_weight, frozen), nothing else")
     rows = meta["horizon"]
     a = _array(g["actions"], "guide.actions", np.float32, ndim=2)
-    _require(a.shape == (rows, meta["action_dim"]),
-             f"guide.actions: expected {(rows, meta['action_dim'])}, got {a.shape}")
+    if a.shape != (rows, meta["action_dim"]):
+        raise DecodeError(f"guide.actions: expected {(rows, meta['action_dim'])}, got {a.shape}")
     w = _array(g["weights"], "guide.weights", np.float32, ndim=1)
-    _require(w.shape == (rows,), f"guide.weights: expected ({rows},), got {w.shape}")
-    mw = g["max_weight"]
-    _require(type(mw) in (int, float) and math.isfinite(mw), "guide.max_weight: not a number")
-    g["max_weight"] = float(mw)
+    if w.shape != (rows,):
+        raise DecodeError(f"guide.weights: expected ({rows},), got {w.shape}")
+    if "max_weight" in g:
+        mw = g["max_weight"]
+        _require(type(mw) in (int, float) and math.isfinite(mw), "guide.max_weight: not a number")
+    if "frozen" in g:
+        _require(type(g["frozen"]) is int and 0 <= g["frozen"] <= rows,
+                 "guide.frozen: must be an integer in [0, horizon]")
     return g
 
 

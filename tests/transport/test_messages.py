@@ -28,12 +28,13 @@ def request(obs=None, z_mod=1, seed=0, guide=None, rid=1):
 def test_a_good_request_comes_back_whole():
     obs = observation(1)
     guide = {"actions": np.ones((9, 14), np.float32), "weights": np.ones(9, np.float32),
-             "max_weight": 5}
+             "max_weight": 5, "frozen": 3}  # as the executor's RTC makes it
     r = decode_request(request(obs, 0, 42, guide, rid=7), META)
     assert (r["id"], r["z_mod"], r["seed"]) == (7, 0, 42)
     for cam, img in obs["images"].items():
         assert np.array_equal(r["obs"]["images"][cam], img)
-    assert r["obs"]["prompt"] == obs["prompt"] and r["guide"]["max_weight"] == 5.0
+    assert r["obs"]["prompt"] == obs["prompt"]
+    assert (r["guide"]["max_weight"], r["guide"]["frozen"]) == (5, 3)
 
 
 def _mutate(path, value):
@@ -77,7 +78,11 @@ def test_wrong_observations_are_named(obs, match):
                     "max_weight": 1.0}}, "guide.weights"),
         ({"guide": {"actions": np.zeros((9, 14), np.float32), "weights": np.zeros(9, np.float32),
                     "max_weight": "big"}}, "max_weight"),
-        ({"guide": {"actions": np.zeros((9, 14), np.float32)}}, "fields"),
+        ({"guide": {"actions": np.zeros((9, 14), np.float32)}}, "needs actions and weights"),
+        ({"guide": {"actions": np.zeros((9, 14), np.float32), "weights": np.zeros(9, np.float32),
+                    "extra": 1}}, "nothing else"),
+        ({"guide": {"actions": np.zeros((9, 14), np.float32), "weights": np.zeros(9, np.float32),
+                    "frozen": 10}}, "frozen"),
     ],
 )
 def test_wrong_request_fields_are_named(kwargs, match):
