@@ -94,7 +94,8 @@ def _percentiles(ms: list[float]) -> tuple[float, float]:
     return float(np.percentile(a, 50)), float(np.percentile(a, 99))
 
 
-def run() -> dict:
+def run(blocks: int = BLOCKS, block: int = BLOCK, warmup: int = WARMUP) -> dict:
+    """`stack bench transport --json`: p50/p99 of both protocols (ms), measured here."""
     from stack.transport.client import connect_policy
     from stack.transport.msgpack_ws import WebsocketPolicyClient
 
@@ -114,6 +115,7 @@ def run() -> dict:
         ws = WebsocketPolicyClient("127.0.0.1", ws_port)
         obs = full_observation()
         expected = EchoPolicy().infer(obs)["actions"]
+        got = None
 
         def zenoh_trip() -> np.ndarray:
             return remote.infer(obs, z_mod=1, seed=0)["actions"]
@@ -124,13 +126,13 @@ def run() -> dict:
         times: dict[str, list[float]] = {"zenoh": [], "websocket": []}
         trips = {"zenoh": zenoh_trip, "websocket": ws_trip}
         for name, trip in trips.items():
-            for _ in range(WARMUP):
+            for _ in range(warmup):
                 got = trip()
-            if not np.array_equal(got, expected):
+            if got is None or not np.array_equal(got, expected):
                 raise RuntimeError(f"{name} round trip changed the chunk")
-        for _ in range(BLOCKS):
+        for _ in range(blocks):
             for name, trip in trips.items():
-                for _ in range(BLOCK):
+                for _ in range(block):
                     t0 = time.perf_counter()
                     trip()
                     times[name].append((time.perf_counter() - t0) * 1e3)

@@ -10,6 +10,7 @@ cannot live with (DESIGN.md section 14). The stack itself uses zenoh; this exist
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from typing import Any
 
@@ -69,8 +70,10 @@ class WebsocketPolicyServer:
 
 class WebsocketPolicyClient:
     def __init__(self, host: str, port: int, timeout_s: float = 5.0):
-        self._ws = connect(f"ws://{host}:{port}", compression=None, max_size=None,
-                           open_timeout=timeout_s)
+        self._exit = contextlib.ExitStack()
+        self._ws = self._exit.enter_context(
+            connect(f"ws://{host}:{port}", compression=None, max_size=None, open_timeout=timeout_s)
+        )
         self._timeout_s = timeout_s
         self.metadata = unpackb(self._ws.recv(timeout=timeout_s))
 
@@ -79,4 +82,4 @@ class WebsocketPolicyClient:
         return unpackb(self._ws.recv(timeout=self._timeout_s))
 
     def close(self) -> None:
-        self._ws.close()
+        self._exit.close()
