@@ -22,6 +22,7 @@ import sys
 import threading
 import time
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +47,7 @@ class PolicyServer:
 
     def __init__(
         self, policy: Any, name: str, session: zenoh.Session, *, owns_session: bool,
-        identity: str = "",
+        identity: str = "", on_reject: Callable[[str, int], None] | None = None,
     ):
         keys.check_name(name, "policy name")
         self.policy = policy
@@ -54,6 +55,7 @@ class PolicyServer:
         self.meta = policy_meta(policy, name, identity)
         self.stats: Counter[str] = Counter(served=0, rejected=0, failed=0, busy=0)
         self.last_error = ""
+        self._on_reject = on_reject  # (message, how many so far) for the operator's log
         self._meta_frame = encode(self.meta)
         self._session = session
         self._owns_session = owns_session
@@ -126,6 +128,9 @@ class PolicyServer:
         with self._lock:
             self.stats[what] += 1
             self.last_error = message
+            count = self.stats["rejected"] + self.stats["failed"]
+        if self._on_reject is not None:
+            self._on_reject(message, count)
 
     def close(self) -> None:
         if self._closed:
@@ -152,7 +157,8 @@ def _direct(fn: Any) -> Any:
 
 
 def serve_policy(
-    policy: Any, listen: str, name: str, cfg: TransportConfig | None = None, identity: str = ""
+    policy: Any, listen: str, name: str, cfg: TransportConfig | None = None, identity: str = "",
+    on_reject: Callable[[str, int], None] | None = None,
 ) -> PolicyServer:
     """Serve `policy` as `policy/{name}/...` on a session listening on `listen`.
 
@@ -165,7 +171,9 @@ def serve_policy(
         raise UserError(str(e)) from None
     session = open_session(cfg, listen=[listen])
     try:
-        return PolicyServer(policy, name, session, owns_session=True, identity=identity)
+        return PolicyServer(
+            policy, name, session, owns_session=True, identity=identity, on_reject=on_reject
+        )
     except Exception:
         session.close()
         raise
@@ -192,6 +200,12 @@ def _identity(choice: Any, seed: int) -> str:
     return f"checkpoint:{h.hexdigest()}"
 
 
+def _log_rejection(message: str, count: int) -> None:
+    """The first ten problems, then every hundredth: a flood must not become the log."""
+    if count <= 10 or count % 100 == 0:
+        print(f"serve-policy: request {count} refused: {message}", file=sys.stderr, flush=True)
+
+
 def serve_policy_main(
     policy_spec: str, listen: str | None = None, *, config: str = "default",
     overrides: list[str] = (), name: str | None = None, seed: int = 0,
@@ -209,7 +223,8 @@ def serve_policy_main(
         )
     policy = policies.load(choice, scripted_factory=None, seed=seed)
     server = serve_policy(
-        policy, listen, name or policy_name(policy_spec), cfg, identity=_identity(choice, seed)
+        policy, listen, name or policy_name(policy_spec), cfg, identity=_identity(choice, seed),
+        on_reject=_log_rejection,
     )
     stop = threading.Event()
     previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
