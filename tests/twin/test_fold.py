@@ -253,3 +253,26 @@ def test_expert_grasps_and_lifts_the_edge(fold_world):
             w.advance(0.02)
     assert w.score().subgoals["grasp_lift"], w.ground_truth()["cloth/vertices"][::9, 2]
     assert w.task.held(w.data)
+
+
+def test_expert_plan_is_time_indexed_within_limits_and_follows_resets(fold_world):
+    w = fold_world
+    w.reset(5)
+    expert = w.expert()
+    expert.reset()
+    first = expert.infer({}, horizon=17, dt=0.02)["actions"]
+    q = expert._plan_q
+    speed = np.abs(np.diff(q, axis=0)).max(axis=0) / expert.sample_dt
+    arm = [i for i in range(14) if i not in (6, 13)]
+    assert speed[arm].max() <= expert.motion.max_joint_speed * 1.05
+    lo, hi = w.joints.joint_lo, w.joints.joint_hi
+    assert np.all(q[:, arm] >= lo[arm] - 1e-6) and np.all(q[:, arm] <= hi[arm] + 1e-6)
+    grip = q[:, [6, 13]]
+    assert np.isfinite(q).all()
+    assert np.all((grip >= twin.GRIPPER_CLOSED - 1e-9) & (grip <= twin.GRIPPER_OPEN + 1e-9))
+    # A function of time: the chunk for t equals the plan sampled at t, step for step.
+    assert np.allclose(first, expert.at(w.time + 0.02 * np.arange(17)), atol=1e-6)
+    assert np.allclose(first[0], w.qpos14(), atol=1e-6)  # starts where the arms are
+    w.reset(6)  # a new episode: the expert notices the new cloth pose and plans again
+    again = expert.infer({}, horizon=17)["actions"]
+    assert not np.array_equal(expert._plan_q, q) and again.shape == (17, 14)

@@ -35,6 +35,7 @@ if TYPE_CHECKING:
 # above it.
 PINCH_OFFSET = 0.146
 PINCH_SITES = tuple(f"{arm}/fold_pinch" for arm in scene.ARM_PREFIXES)
+UP = np.array([0.0, 0.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -55,18 +56,10 @@ class FoldMotion:
     pinch_height: float = 0.010  # pinch point above the table when closing
     grasp_open: float = scene.GRIPPER_OPEN
     release_height: float = 0.02
-    release_open: float = 0.035  # opening when letting go: a wide sweep drags a corner back
     release_offset: float = -0.02  # along the fold direction, from the far edge
-    lay_forward: float = 0.0  # while opening, the pinch point moves on along the fold
-    lay_height: float = 0.02  # and down to this height above the table
     arc_slack: float = 0.01  # the arc's radius dips this much below half the depth
     retreat_height: float = 0.12
     max_joint_speed: float = 1.5  # rad/s, arm joints, in the plan
-    # Direction of each gripper's link y axis (the closing axis): +1 along the fold
-    # direction, -1 against it; (left, right).
-    closing_sign: tuple[float, float] = (1.0, -1.0)
-    # Shift of each pinch point along the edge, toward its corner (m); (left, right).
-    corner_shift: tuple[float, float] = (0.0, 0.0)
 
     @property
     def duration(self) -> float:
@@ -112,27 +105,29 @@ class _Segment:
         grip = self.g0 + (self.g1 - self.g0) * s
         if self.arc is None:
             return self.p0 + (self.p1 - self.p0) * s, grip
-        # A circle in the vertical plane of the fold direction, about the fold line.
+        # An arc about the fold line, in the vertical plane of the fold direction: angle and
+        # radius interpolate between the end points (the radius dips by `slack` mid-way).
         centre, fold, slack = self.arc
-        up = np.array([0.0, 0.0, 1.0])
-        a0, b0 = np.dot(self.p0 - centre, fold), self.p0[2] - centre[2]
-        a1, b1 = np.dot(self.p1 - centre, fold), self.p1[2] - centre[2]
+        (a0, b0), (a1, b1) = (
+            (float(np.dot(p - centre, fold)), p[2] - centre[2]) for p in (self.p0, self.p1)
+        )
         th0, th1 = math.atan2(b0, a0), math.atan2(b1, a1)
-        r = math.hypot(a0, b0) + (math.hypot(a1, b1) - math.hypot(a0, b0)) * s
-        r -= slack * math.sin(math.pi * s)
+        r0, r1 = math.hypot(a0, b0), math.hypot(a1, b1)
+        r = r0 + (r1 - r0) * s - slack * math.sin(math.pi * s)
         th = th0 + (th1 - th0) * s
-        across = self.p0 + (self.p1 - self.p0) * s  # the along-edge coordinate moves linearly
-        base = centre + (across - centre) - fold * np.dot(across - centre, fold)
+        lin = self.p0 + (self.p1 - self.p0) * s  # the along-edge motion stays linear
+        base = centre + (lin - centre) - fold * np.dot(lin - centre, fold)
         base[2] = centre[2]
-        return base + fold * r * math.cos(th) + up * r * math.sin(th), grip
+        return base + fold * r * math.cos(th) + UP * r * math.sin(th), grip
 
 
 class _ArmPath:
     """One arm's pinch-point path and gripper opening as functions of plan time."""
 
-    def __init__(self, start: np.ndarray, grip: float, rot: np.ndarray):
+    def __init__(self, start: np.ndarray, start_rot: np.ndarray, grip: float, rot: np.ndarray):
         self.segments: list[_Segment] = []
-        self.t, self.p, self.g, self.rot = 0.0, start.copy(), float(grip), rot
+        self.t, self.p, self.g = 0.0, start.copy(), float(grip)
+        self.start_rot, self.rot = start_rot, rot  # orientation at the start, then throughout
 
     def to(self, duration: float, pos=None, grip=None, arc=None) -> _ArmPath:
         p1 = self.p if pos is None else np.asarray(pos, dtype=np.float64)
@@ -168,6 +163,7 @@ class FoldExpert:
         self.model = spec.compile()
         self.joints = scene.JointMap(self.model)
         self._plan_q: np.ndarray | None = None
+        self._planned_for: np.ndarray | None = None  # the laid-out cloth the plan is for
         self._t0 = 0.0
 
     # --- the policy face -------------------------------------------------------------------
@@ -176,8 +172,13 @@ class FoldExpert:
 
     def infer(self, obs: dict, horizon: int = 17, dt: float = 0.02) -> dict[str, np.ndarray]:
         now = self.world.time
-        if self._plan_q is None or now < self._t0:
-            self.plan()
+        laid_out = self.world.task.ground_truth(self.world.model, self.world.data)
+        if (
+            self._plan_q is None
+            or now < self._t0
+            or not np.array_equal(laid_out["cloth/flat_vertices"], self._planned_for)
+        ):
+            self.plan()  # a new episode (also when the world was reset without reset())
         t = now + dt * np.arange(horizon)
         return {"actions": self.at(t).astype(np.float32)}
 
@@ -197,6 +198,7 @@ class FoldExpert:
     def plan(self) -> None:
         """Plan the whole fold from the present cloth and arm state (world ground truth)."""
         gt = self.world.ground_truth()
+        self._planned_for = gt["cloth/flat_vertices"]
         nx, ny = (int(v) for v in gt["cloth/grid"])
         verts = gt["cloth/vertices"].reshape(nx, ny, 3)
         q14 = self.world.qpos14()
@@ -213,21 +215,20 @@ class FoldExpert:
         z0 = scene.TABLE_CENTER[2] + scene.TABLE_HALF[2]
         paths = []
         # Left arm: the second vertex from the low-x corner; right arm: from the high-x one.
-        for (start_pos, start_rot), i, sign, shift, outward in zip(
-            starts, (1, len(near) - 2), m.closing_sign, m.corner_shift, (-1.0, 1.0), strict=True
+        # Each gripper's closing axis (link y) lies across the edge, turned the way its arm
+        # reaches without winding the wrist: along the fold for the left arm, against it for
+        # the right (flipping the right one made its grasp fail).
+        for (start_pos, start_rot), i, sign in zip(
+            starts, (1, len(near) - 2), (1.0, -1.0), strict=True
         ):
-            rot = down_rot(sign * fold[:2])  # link y along the fold direction: across the edge
+            rot = down_rot(sign * fold[:2])
             g = np.array([near[i, 0], near[i, 1], z0 + m.pinch_height])
-            g[:2] += outward * shift * edge
             depth = float(np.dot(far[i, :2] - near[i, :2], fold[:2]))
             centre = g + fold * depth / 2
             release = g + fold * (depth + m.release_offset)
             release[2] = z0 + m.release_height
-            lay = release + fold * m.lay_forward
-            lay[2] = z0 + m.lay_height
             hover = g + [0.0, 0.0, m.hover - m.pinch_height]
-            path = _ArmPath(start_pos, scene.GRIPPER_OPEN, rot)
-            path.start_rot = start_rot
+            path = _ArmPath(start_pos, start_rot, scene.GRIPPER_OPEN, rot)
             (
                 path.to(m.approach_s, hover, m.grasp_open)
                 .to(m.descend_s, g)
@@ -236,8 +237,8 @@ class FoldExpert:
                 .to(m.hold_s)
                 .to(m.carry_s, release, arc=(centre, fold, m.arc_slack))
                 .to(m.lay_s)
-                .to(m.open_s, lay, grip=m.release_open)
-                .to(m.retreat_s, lay + [0.0, 0.0, m.retreat_height])
+                .to(m.open_s, grip=m.grasp_open)
+                .to(m.retreat_s, release + [0.0, 0.0, m.retreat_height])
                 .to(m.rest_s)
             )
             paths.append(path)
