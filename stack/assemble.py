@@ -129,7 +129,7 @@ def run_one(
             robot=robot,
             policy=policy,
             executor=executor,
-            safety=Supervision(tuple(getattr(policy, "cameras", None) or desc.cameras)),
+            safety=Supervision.build(cfg.safety, policy, desc, cfg.robot, ctx.depth),
             description=desc,
             prompt=cfg.task.prompt,
             control_dt=dt,

@@ -72,61 +72,63 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
     success_steps = 0
     end_reason = "time limit"
     score = None
+    pending_t: float | None = None  # robot time of the request in flight
     try:
         for step in range(parts.max_steps):
             t_step = time.monotonic()
             obs = robot.read()
-            verdict = safety.observe(obs, step=step, inference=inference, executor=ex)
-            z_mod = verdict.z_mod if parts.depth_enabled else 0
-            events = list(verdict.events)
+            t = robot.now()
+            events: list[SafetyEvent] = []
 
-            chunk = inference.poll(step)
+            chunk, failure = _poll(inference, step)
+            if failure:
+                events.append(SafetyEvent(t, "policy_unavailable", failure))
+                ex.cancel_request()
+                pending_t = None
             if chunk is not None:
-                events += safety.check_chunk(chunk, t=obs.stamp)
-                if safety.chunk_ok(chunk):
-                    ex.add_chunk(chunk.actions, chunk.obs_step, chunk.usable_step)
+                pending_t = None
+                events += _offer(chunk, t, ex, safety)
+
+            verdict = safety.observe(t, obs, robot.link(), pending_t, ex)
+            events += verdict.events
+            z_mod = verdict.z_mod if parts.depth_enabled else 0
+
             pin = None
-            if not verdict.hold and not inference.in_flight and ex.wants_chunk(step):
-                delay = inference.delay_steps()
-                pin = policy_observation(
-                    obs.policy_input(parts.prompt, with_depth=z_mod == 1),
-                    getattr(policy, "image_size", None),
-                    getattr(policy, "cameras", None),
-                )
-                guide = ex.begin_request(step, delay)
+            asking = verdict.probe_policy or (not verdict.hold and ex.wants_chunk(step))
+            if asking and not inference.in_flight and not verdict.abort:
+                pin = _policy_input(obs, parts.prompt, policy, verdict.depth_cams if z_mod else [])
+                guide = ex.begin_request(step, inference.delay_steps())
                 if not getattr(policy, "supports_guidance", False):
                     guide = None
-                inference.submit(Request(step, pin, z_mod, call_seed(seed, step), guide))
-                if chunk is None:  # a zero-delay chunk is usable at once
-                    chunk = inference.poll(step)
-                    if chunk is not None:
-                        events += safety.check_chunk(chunk, t=obs.stamp)
-                        if safety.chunk_ok(chunk):
-                            ex.add_chunk(chunk.actions, chunk.obs_step, chunk.usable_step)
+                failure = _submit(
+                    inference, Request(step, pin, z_mod, call_seed(seed, step), guide)
+                )
+                if failure:
+                    events.append(SafetyEvent(t, "policy_unavailable", failure))
+                    ex.cancel_request()
+                else:
+                    pending_t = t
+                    if chunk is None:  # a zero-delay chunk is usable at once
+                        chunk, _ = _poll(inference, step)
+                        if chunk is not None:
+                            pending_t = None
+                            events += _offer(chunk, t, ex, safety)
 
             out = ex.step(step, obs.qpos)
             robot.command(out.q_command)
-            events += list(out.events)
+            safety.executed(out)
+            # The supervisor's safe_hold/resume are the record; the executor's echo is not.
+            events += [e for e in out.events if e.kind not in ("safe_hold", "resume")]
             if verdict.abort:
                 end_reason = f"aborted: {verdict.abort}"
 
             score = _score(robot)
             rec = StepRecord(
-                step=step,
-                t=obs.stamp,
-                obs=obs,
-                q_measured=obs.qpos,
-                q_policy=out.q_policy,
-                q_limited=out.q_limited,
-                q_command=out.q_command,
-                z_mod=z_mod,
-                chunk=chunk,
-                health=verdict.health,
-                events=[e if isinstance(e, SafetyEvent) else SafetyEvent(**e) for e in events],
-                ground_truth=_ground_truth(robot),
-                subgoals=score.subgoals if score else {},
-                policy_input=pin,
-            )
+                step=step, t=t, obs=obs, q_measured=obs.qpos, q_policy=out.q_policy,
+                q_limited=out.q_limited, q_command=out.q_command, z_mod=z_mod, chunk=chunk,
+                health=verdict.health, events=events, ground_truth=_ground_truth(robot),
+                subgoals=score.subgoals if score else {}, policy_input=pin,
+            )  # fmt: skip
             for s in subs:
                 s.on_step(rec)
 
@@ -165,6 +167,47 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
     for s in subs:
         s.finish(summary)
     return summary
+
+
+def _offer(chunk: Any, t: float, ex: Any, safety: Any) -> list[SafetyEvent]:
+    """A chunk reaches the executor only past the supervisor's check (NaN/Inf: hold)."""
+    ok, events = safety.accept_chunk(chunk, t)
+    if ok and ex.add_chunk(chunk.actions, chunk.obs_step, chunk.usable_step):
+        safety.chunk_started()
+    elif not ok:
+        ex.cancel_request()
+    return events
+
+
+def _policy_input(obs: Any, prompt: str, policy: Any, depth_cams: list[str]) -> dict:
+    raw = obs.policy_input(prompt, with_depth=bool(depth_cams))
+    raw["depth"] = {c: d for c, d in raw["depth"].items() if c in depth_cams}
+    return policy_observation(
+        raw, getattr(policy, "image_size", None), getattr(policy, "cameras", None)
+    )
+
+
+def _transient_errors() -> tuple[type[BaseException], ...]:
+    """A policy that does not answer (server gone, deadline passed) is not a crash: the
+    loop drops the request and the watchdog decides."""
+    from stack.transport.client import PolicyTimeout, RemotePolicyError
+
+    return (PolicyTimeout, RemotePolicyError, TimeoutError, ConnectionError)
+
+
+def _submit(inference: Any, req: Request) -> str:
+    try:
+        inference.submit(req)
+    except _transient_errors() as e:
+        return f"{type(e).__name__}: {e}"
+    return ""
+
+
+def _poll(inference: Any, step: int) -> tuple[Any, str]:
+    try:
+        return inference.poll(step), ""
+    except _transient_errors() as e:
+        return None, f"{type(e).__name__}: {e}"
 
 
 def _score(robot: Any) -> Any:
