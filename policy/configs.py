@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -64,7 +64,6 @@ class PolicyConfig:
     euler_steps: int = 4
     seed: int = 0
     notes: str = ""
-    extra: dict[str, Any] = field(default_factory=dict, compare=False)
 
     # ---- derived sizes
     @property
@@ -87,11 +86,10 @@ class PolicyConfig:
         d = dataclasses.asdict(self)
         d["cameras"] = list(self.cameras)
         d["core_layers"] = list(self.core_layers)
-        d.pop("extra")
         return d
 
 
-_FIELDS = {f.name: f for f in dataclasses.fields(PolicyConfig) if f.name != "extra"}
+_FIELDS = {f.name: f for f in dataclasses.fields(PolicyConfig)}
 
 
 def _coerce(key: str, value: Any, default: Any, where: str) -> Any:

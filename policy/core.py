@@ -49,7 +49,7 @@ class Routing:
 
 
 class Experts(nn.Module):
-    """E stacked FFN experts; top-1 dispatch with a fixed number of ops.
+    """E stacked FFN experts (bias-free, like the DiT's FFN); top-1 dispatch in fixed ops.
 
     Tokens are sorted by expert and run through `grouped_mm` (one GEMM per non-empty
     group inside one op), so the cost follows the tokens actually dispatched, with no
@@ -59,39 +59,32 @@ class Experts(nn.Module):
     def __init__(self, n: int, dim: int, hidden: int):
         super().__init__()
         self.w1 = nn.Parameter(torch.empty(n, dim, hidden))
-        self.b1 = nn.Parameter(torch.zeros(n, hidden))
         self.w2 = nn.Parameter(torch.empty(n, hidden, dim))
-        self.b2 = nn.Parameter(torch.zeros(n, dim))
         self.register_buffer("ids", torch.arange(n), persistent=False)
         for w in (self.w1, self.w2):  # nn.Linear's default init, per expert
             nn.init.uniform_(w, -(w.shape[1] ** -0.5), w.shape[1] ** -0.5)
 
     def forward(self, x: torch.Tensor, e: torch.Tensor) -> torch.Tensor:
+        """x [N, dim] LN'd tokens, e [N] their experts -> E_e(x) [N, dim]."""
         if torch.compiler.is_compiling():
             return self.gathered(x, e)
-        return self.grouped(x, e)
+        e_sorted, order = torch.sort(e, stable=True)
+        offs = torch.searchsorted(e_sorted, self.ids, right=True, out_int32=True)
+        h = gelu(F.grouped_mm(x[order], self.w1, offs=offs))
+        y = F.grouped_mm(h, self.w2, offs=offs)
+        return torch.empty_like(y).index_copy_(0, order, y)
 
     def gathered(self, x: torch.Tensor, e: torch.Tensor) -> torch.Tensor:
-        # indexed weight gather: static shapes, traceable (grouped_mm's fake kernel wants bf16)
-        h = gelu(torch.baddbmm(self.b1[e][:, None], x[:, None], self.w1[e]))
-        return torch.baddbmm(self.b2[e][:, None], h, self.w2[e])[:, 0]
-
-    def grouped(self, x: torch.Tensor, e: torch.Tensor) -> torch.Tensor:
-        order = torch.argsort(e, stable=True)
-        e_sorted = e[order]
-        offs = torch.searchsorted(e_sorted, self.ids, right=True).to(torch.int32)
-        h = gelu(F.grouped_mm(x[order], self.w1, offs=offs) + self.b1[e_sorted])
-        y = F.grouped_mm(h, self.w2, offs=offs) + self.b2[e_sorted]
-        return torch.zeros_like(y).index_copy(0, order, y)
+        # indexed weight gather: traceable by torch.compile (grouped_mm's fake kernel wants
+        # bf16), but it copies k weight matrices, so eager uses grouped_mm
+        return torch.bmm(gelu(torch.bmm(x[:, None], self.w1[e])), self.w2[e])[:, 0]
 
     def load_ffn(self, ffn: FeedForward, ids: range) -> None:
         """Copy a dense FFN into experts `ids` (the dense -> CoRE conversion)."""
         with torch.no_grad():
             for i in ids:
                 self.w1[i].copy_(ffn.fc1.weight.T)
-                self.b1[i].copy_(ffn.fc1.bias)
                 self.w2[i].copy_(ffn.fc2.weight.T)
-                self.b2[i].copy_(ffn.fc2.bias)
 
 
 class DenseConditional(nn.Module):
@@ -102,7 +95,7 @@ class DenseConditional(nn.Module):
         self.ln_q = nn.LayerNorm(dim)
         self.cross = CrossAttention(dim, cond_dim, heads)
         self.ln_f = nn.LayerNorm(dim)
-        self.ffn = FeedForward(dim, hidden)
+        self.ffn = FeedForward(dim, hidden, bias=False)  # bias-free: experts copy it exactly
 
     def forward(self, h: torch.Tensor, ctx: LayerContext) -> tuple[torch.Tensor, None]:
         h = h + self.cross(self.ln_q(h), ctx.kv, ctx.mask)

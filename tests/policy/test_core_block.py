@@ -89,7 +89,7 @@ def test_expert_update_is_gated_by_p_and_pi():
     e = int(r.experts[0, 0])
     x = blk.ln_f(h_t)[0, 0]
     ex = blk.experts
-    y = torch.nn.functional.gelu(x @ ex.w1[e] + ex.b1[e], approximate="tanh") @ ex.w2[e] + ex.b2[e]
+    y = torch.nn.functional.gelu(x @ ex.w1[e], approximate="tanh") @ ex.w2[e]
     want = h_t[0, 0] + p * r.pi[0, 0, e] * y
     torch.testing.assert_close(out[0, i], want, rtol=1e-5, atol=1e-5)
     assert e == int(r.pi[0, 0].argmax())
@@ -117,9 +117,7 @@ def test_rho_one_single_expert_is_the_dense_block():
                            if k.split(".")[0] in ("ln_q", "cross", "ln_f")}, strict=False)
     with torch.no_grad():
         dense.ffn.fc1.weight.copy_(blk.experts.w1[0].T)
-        dense.ffn.fc1.bias.copy_(blk.experts.b1[0])
         dense.ffn.fc2.weight.copy_(blk.experts.w2[0].T)
-        dense.ffn.fc2.bias.copy_(blk.experts.b2[0])
     h, ctx = block_inputs(m, 0, z_mod=0)
     # saturate the selection gate: p = sigmoid(50) == 1.0 in float32; pi == 1 with one expert
     with torch.no_grad():

@@ -103,7 +103,7 @@ def test_paper_scale_configs_on_meta_device():
     dense = policy.count_params("dense_libero", backbone=False)
     # 16 layers of hidden 1024: the CoRE DiT adds, in 4 layers, 16 experts in place of one
     # FFN, w_sel (1 x [d; d_c]) and w_e (16 x [d; d_c]) with d_c = 2560 (Qwen3-VL-4B)
-    ffn = 2 * 1024 * 4096 + 4096 + 1024
+    ffn = 2 * 1024 * 4096  # bias-free FFN / expert
     assert libero["experts"] == 4 * 16 * ffn
     assert libero["action_dit"] - dense["action_dit"] == 4 * 15 * ffn + 4 * 17 * (1024 + 2560)
     gr1 = policy.meta_model("core_gr1", backbone=False)

@@ -138,7 +138,8 @@ def test_dense_to_core_conversion():
     for i in (0, 2):
         ex, ffn = core.dit.layers[i].conditional.experts, dense.dit.layers[i].conditional.ffn
         for e in range(3):  # general experts are copies of the dense FFN
-            assert torch.equal(ex.w1[e], ffn.fc1.weight.T) and torch.equal(ex.b2[e], ffn.fc2.bias)
+            assert torch.equal(ex.w1[e], ffn.fc1.weight.T)
+            assert torch.equal(ex.w2[e], ffn.fc2.weight.T)
         assert not torch.equal(ex.w1[3], ffn.fc1.weight.T)  # modality experts are new
         assert torch.equal(core.dit.layers[i].conditional.cross.q.weight,
                            dense.dit.layers[i].conditional.cross.q.weight)
