@@ -150,6 +150,22 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(handler=_demos)
 
+    p = sub.add_parser("drill", help="run the sensor-fault drills: a pass/fail report")
+    p.add_argument("names", nargs="*", metavar="NAME", help="drills to run (configs/drills.yaml)")
+    p.add_argument("--all", dest="all_", action="store_true", help="run the whole catalog")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(handler=_drill)
+
+    p = sub.add_parser("serve-policy", help="serve a policy to robots over zenoh")
+    p.add_argument("--policy", required=True, help="checkpoint path or policy config name")
+    p.add_argument(
+        "--listen",
+        default=None,
+        help="zenoh endpoint to listen on (default: configs/transport/default.yaml, loopback)",
+    )
+    p.add_argument("--name", default=None, help="the name it is served under (policy/{name}/)")
+    p.set_defaults(handler=_serve_policy)
+
     p = sub.add_parser("check-robot", help="compare the robot's URDF with the twin's MJCF")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(handler=_check_robot)
@@ -186,6 +202,20 @@ def _demos(args: argparse.Namespace) -> int:
     from stack.commands.demos import demos_command
 
     return demos_command(args)
+
+
+def _drill(args: argparse.Namespace) -> int:
+    from stack.drill import drill_main
+
+    if not args.names and not args.all_:
+        raise UserError("name the drills to run or pass --all (see `stack drill --help`)")
+    return drill_main(args.names, args.all_, args.json)
+
+
+def _serve_policy(args: argparse.Namespace) -> int:
+    from stack.transport.server import serve_policy_main
+
+    return serve_policy_main(args.policy, args.listen, name=args.name)
 
 
 def _check_robot(args: argparse.Namespace) -> int:
