@@ -1,10 +1,12 @@
 """Judging a fault drill: what was expected against what an episode's summary shows.
 
-A drill is fault specs, the reactions expected (an event kind, and the bound on how
-long after the fault began it may come), the kinds that must not happen, how the
-episode must end, and one bound that holds for every drill: no NaN, out-of-range or
-too-fast command reached the robot. Running the episode is the stack's business;
-this only reads its `summary.json` (`safety_events`, `end_reason`, the command audit).
+A drill is fault specs, the reactions expected (an event kind, and the window after
+the fault began, or ended, in which it must come), the kinds that must not happen, exact
+counts of kinds, how the episode must end, and bounds that hold for every drill: no
+NaN, out-of-range or too-fast command reached the robot, and no alarm before the first
+fault (a false alarm in a healthy stretch is a failure too). Running the episode is the
+stack's business; this only reads its `summary.json` (`safety_events`, `end_reason`,
+the command audit).
 """
 
 from __future__ import annotations
@@ -13,13 +15,24 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from safety import events as ev
+
+# Kinds that mean "something is wrong": none may come before the first fault starts.
+ALARMS = frozenset({
+    ev.Z_MOD_OFF, ev.RGB_STALE, ev.RGB_FROZEN, ev.RGB_DROPOUT, ev.RGB_INVALID,
+    ev.DEPTH_INVALID, ev.JOINTS_IMPLAUSIBLE, ev.LINK_LOST, ev.WATCHDOG, ev.POLICY_NAN,
+    ev.SAFE_HOLD, ev.ABORT, ev.GUARD_NAN,
+})
+
 
 @dataclass(frozen=True)
 class Reaction:
     kind: str  # the event kind that must happen (safety/events.py)
-    within_s: float  # at most this long after the fault began (or after `after`)
+    within_s: float  # at most this long after the reference time
     detail: str = ""  # text the event's detail must contain ("" = any)
     after: str = ""  # measure from the first event of this kind instead of the fault
+    not_before_s: float = 0.0  # and at least this long after it (hysteresis, abort limits)
+    since_t: float | None = None  # measure from this robot time (a fault's end) instead
 
 
 @dataclass(frozen=True)
@@ -29,6 +42,8 @@ class Drill:
     fault_start: float  # when the (first) fault begins, robot clock (s)
     expect: tuple[Reaction, ...] = ()
     forbid: tuple[str, ...] = ()  # kinds that must not happen at all
+    counts: tuple[tuple[str, int], ...] = ()  # kinds that must happen exactly n times
+    summary: tuple[tuple[str, Any], ...] = ()  # summary fields that must equal a value
     outcome: Literal["continues", "aborts"] = "continues"
     about: str = ""
 
@@ -42,12 +57,28 @@ class DrillResult:
     failures: list[str] = field(default_factory=list)
 
 
+def _key(r: Reaction) -> str:
+    """The measured field for a reaction: `<kind>_ms` (after the fault) or `..._after_X`."""
+    if r.after:
+        return f"{r.kind}_ms_after_{r.after}"
+    return f"{r.kind}_ms" + (f"_after_{r.since_t:g}s" if r.since_t is not None else "")
+
+
+def _window(r: Reaction) -> str:
+    ref = r.after or (f"{r.since_t:g} s" if r.since_t is not None else "the fault")
+    span = (f"{r.not_before_s * 1000:.0f}-{r.within_s * 1000:.0f} ms" if r.not_before_s
+            else f"{r.within_s * 1000:.0f} ms")
+    return f"{r.kind} within {span} of {ref}" if r.not_before_s or r.after or \
+        r.since_t is not None else f"{r.kind} within {span}"
+
+
 def expected_text(d: Drill) -> str:
-    parts = [f"{r.kind} within {r.within_s * 1000:.0f} ms" + (f" of {r.after}" if r.after else "")
-             for r in d.expect]
+    parts = [_window(r) for r in d.expect]
     parts += [f"no {k}" for k in d.forbid]
+    parts += [f"{n} x {k}" for k, n in d.counts]
+    parts += [f"{k} = {v}" for k, v in d.summary]
     parts.append("episode continues" if d.outcome == "continues" else "episode aborts")
-    parts.append("no NaN, out-of-range or too-fast command")
+    parts.append("no alarm before the fault, no NaN, out-of-range or too-fast command")
     return ", ".join(parts)
 
 
@@ -56,29 +87,27 @@ def judge(d: Drill, summary: Mapping[str, Any]) -> DrillResult:
     measured: dict[str, Any] = {}
     failures: list[str] = []
     for r in d.expect:
-        key = f"{r.kind}_ms" + (f"_after_{r.after}" if r.after else "")
-        t0, since = d.fault_start, f"the fault at {d.fault_start:g} s"
-        if r.after:
-            ref = _first(events, r.after, d.fault_start)
-            if ref is None:
-                measured[key] = None
-                failures.append(f"no {r.after} event to time {r.kind} from")
-                continue
-            t0, since = ref["t"], f"{r.after} at {ref['t']:g} s"
-        hit = _first(events, r.kind, t0, r.detail)
-        if hit is None:
-            measured[key] = None
-            failures.append(f"no {r.kind} event after {since}")
-            continue
-        late = hit["t"] - t0
-        measured[key] = round(late * 1000, 1)
-        if late > r.within_s + 1e-9:
-            failures.append(f"{r.kind} came {late * 1000:.0f} ms after {since} "
-                            f"(bound {r.within_s * 1000:.0f} ms)")
+        _react(d, r, events, measured, failures)
     for k in d.forbid:
         n = sum(e["kind"] == k for e in events)
         if n:
             failures.append(f"{n} {k} event(s), expected none")
+    for k, want in d.counts:
+        n = sum(e["kind"] == k for e in events)
+        measured[f"{k}_count"] = n
+        if n != want:
+            failures.append(f"{n} {k} event(s), expected exactly {want}")
+    for k, want in d.summary:
+        got = summary.get(k)
+        measured[k] = got
+        if got != want:
+            failures.append(f"{k} = {got}, expected {want}")
+    early = [e for e in events if e["kind"] in ALARMS and e["t"] < d.fault_start - 1e-9]
+    measured["false_alarms"] = len(early)
+    if early:
+        e = early[0]
+        failures.append(f"{len(early)} alarm(s) before the fault at {d.fault_start:g} s, "
+                        f"first {e['kind']} at {e['t']:g} s ({e.get('detail', '')})")
     aborted = str(summary.get("end_reason", "")).startswith("aborted")
     measured["end_reason"] = summary.get("end_reason", "")
     if aborted != (d.outcome == "aborts"):
@@ -94,6 +123,35 @@ def judge(d: Drill, summary: Mapping[str, Any]) -> DrillResult:
     if speed is None or speed > 1.0 + 1e-6:
         failures.append(f"max_speed_ratio = {speed}: a command beyond the velocity limit")
     return DrillResult(d.name, not failures, expected_text(d), measured, failures)
+
+
+def _react(d: Drill, r: Reaction, events: Sequence[Mapping[str, Any]],
+           measured: dict[str, Any], failures: list[str]) -> None:
+    key = _key(r)
+    t0 = d.fault_start if r.since_t is None else r.since_t
+    since = (f"the fault at {t0:g} s" if r.since_t is None
+             else f"the fault's end at {t0:g} s")
+    if r.after:
+        ref = _first(events, r.after, t0)
+        if ref is None:
+            measured[key] = None
+            failures.append(f"no {r.after} event to time {r.kind} from")
+            return
+        t0, since = ref["t"], f"{r.after} at {ref['t']:g} s"
+    hit = _first(events, r.kind, t0, r.detail)
+    if hit is None:
+        measured[key] = None
+        what = f"{r.kind} ({r.detail})" if r.detail else r.kind
+        failures.append(f"no {what} event after {since}")
+        return
+    late = hit["t"] - t0
+    measured[key] = round(late * 1000, 1)
+    if late > r.within_s + 1e-9:
+        failures.append(f"{r.kind} came {late * 1000:.0f} ms after {since} "
+                        f"(bound {r.within_s * 1000:.0f} ms)")
+    elif late < r.not_before_s - 1e-9:
+        failures.append(f"{r.kind} came {late * 1000:.0f} ms after {since}, sooner than "
+                        f"{r.not_before_s * 1000:.0f} ms")
 
 
 def _first(events: Sequence[Mapping[str, Any]], kind: str, t0: float,
