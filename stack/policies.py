@@ -78,6 +78,6 @@ def load(
         )
     except UserError:
         raise
-    except (ValueError, KeyError, FileNotFoundError, OSError) as e:
+    except (policy_pkg.PolicyError, ValueError, KeyError, FileNotFoundError, OSError) as e:
         what = "policy config" if choice.kind == "config" else "checkpoint"
         raise UserError(f"cannot load {what} '{choice.spec}': {e}") from None
