@@ -27,7 +27,8 @@ limits:
     table_geoms: [table]
     min_distance: 0.03   # m the arms keep from each other
     table_min_distance: 0.001  # m from the table: the fold grasp has the finger tips 2 mm above it
-    detection_distance: 0.10
+    detection_distance: 0.10       # m: margin + the most a link closes in one step (~7 cm)
+    table_detection_distance: 0.08 # m: the same for the table (its margin is 1 mm)
     gain: 0.5            # share of the gap above min_distance that may close per step
   ee:
     frames: [left/gripper_link, right/gripper_link]

@@ -64,7 +64,11 @@ class CollisionConfig:
     table_geoms: list[str] = field(default_factory=lambda: ["table"])
     min_distance: float = 0.03  # m, the margin the arms keep from each other
     table_min_distance: float = 0.001  # m, from the table (fold grasps: tips 2 mm above it)
-    detection_distance: float = 0.10  # m, constraints switch on inside this distance
+    # m: a pair's constraint switches on inside this distance; it must exceed the margin
+    # plus the most a pair can close in one step (one arm with every joint at full speed:
+    # ~7 cm), else a pair can jump from unwatched to inside the margin
+    detection_distance: float = 0.10
+    table_detection_distance: float = 0.08
     gain: float = 0.5  # fraction of the remaining gap that may close per step
 
     def __post_init__(self) -> None:
@@ -75,9 +79,12 @@ class CollisionConfig:
                     f"collision pair ({a}, {b}) is not valid: use two different groups of "
                     "left_arm, right_arm, table"
                 )
-        for name in ("min_distance", "table_min_distance"):
-            if not (0 <= getattr(self, name) < self.detection_distance):
-                raise ValueError(f"collision needs 0 <= {name} < detection_distance")
+        for dmin, det in (
+            ("min_distance", "detection_distance"),
+            ("table_min_distance", "table_detection_distance"),
+        ):
+            if not (0 <= getattr(self, dmin) < getattr(self, det)):
+                raise ValueError(f"collision needs 0 <= {dmin} < {det}")
         _fraction("collision.gain", self.gain)
 
 

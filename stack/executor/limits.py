@@ -153,7 +153,10 @@ class LimitsFilter:
                     "limits.collision.table_geoms to the table's geom names"
                 )
             groups["table"] = [gnames.index(g) for g in col.table_geoms]
-            for table, dmin in ((False, col.min_distance), (True, col.table_min_distance)):
+            for table, dmin, det in (
+                (False, col.min_distance, col.detection_distance),
+                (True, col.table_min_distance, col.table_detection_distance),
+            ):
                 pairs = [
                     (groups[a], groups[b]) for a, b in col.pairs if ("table" in (a, b)) == table
                 ]
@@ -165,7 +168,7 @@ class LimitsFilter:
                     pairs,
                     gain=col.gain,
                     minimum_distance_from_collisions=dmin,
-                    collision_detection_distance=col.detection_distance,
+                    collision_detection_distance=det,
                 )
                 self.collisions.append((limit, dmin))
                 self.limits.append(limit)
