@@ -277,26 +277,6 @@ def _twin_episode(sets: list[str], policy: str, task: str, seed: int) -> dict:
     }
 
 
-if __name__ == "__main__":
-    import json
-    import sys
-
-    def say(m):
-        print(m, file=sys.stderr, flush=True)
-
-    if sys.argv[1:2] == ["compare"]:  # compare [HORIZON]: synthetic chunk source
-        h = int(sys.argv[2]) if len(sys.argv) > 2 else HORIZON
-        for r in compare_strategies(horizon=h, progress=say):
-            print(json.dumps(r), flush=True)
-    elif sys.argv[1:2] == ["compare-twin"]:  # compare-twin POLICY TASK [EPISODES]
-        n = int(sys.argv[4]) if len(sys.argv) > 4 else 1
-        rows = compare_strategies(policy=sys.argv[2], task=sys.argv[3], episodes=n, progress=say)
-        for r in rows:
-            print(json.dumps(r), flush=True)
-    else:
-        print(json.dumps(run()))
-
-
 def audit_recording(path: str) -> dict:
     """What an episode's .rrd says the executor sent: ranges and arm speeds at every step,
     and at the seams (the steps at which a chunk was logged, i.e. became usable)."""
@@ -333,3 +313,23 @@ def audit_recording(path: str) -> dict:
         "steps_over_pi": int(np.sum(speed.max(axis=1) >= np.pi)),
         "all_finite": bool(np.all(np.isfinite(q))),
     }
+
+
+if __name__ == "__main__":
+    import json
+    import sys
+
+    def say(m):
+        print(m, file=sys.stderr, flush=True)
+
+    if sys.argv[1:2] == ["compare"]:  # compare [HORIZON]: synthetic chunk source
+        h = int(sys.argv[2]) if len(sys.argv) > 2 else HORIZON
+        for r in compare_strategies(horizon=h, progress=say):
+            print(json.dumps(r), flush=True)
+    elif sys.argv[1:2] == ["compare-twin"]:  # compare-twin POLICY TASK [EPISODES]
+        n = int(sys.argv[4]) if len(sys.argv) > 4 else 1
+        rows = compare_strategies(policy=sys.argv[2], task=sys.argv[3], episodes=n, progress=say)
+        for r in rows:
+            print(json.dumps(r), flush=True)
+    else:
+        print(json.dumps(run()))
