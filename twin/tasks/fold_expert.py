@@ -163,7 +163,7 @@ class FoldExpert:
         self.model = spec.compile()
         self.joints = scene.JointMap(self.model)
         self._plan_q: np.ndarray | None = None
-        self._planned_for: np.ndarray | None = None  # the laid-out cloth the plan is for
+        self._episode = -1  # the world episode the plan is for
         self._t0 = 0.0
 
     # --- the policy face -------------------------------------------------------------------
@@ -172,12 +172,7 @@ class FoldExpert:
 
     def infer(self, obs: dict, horizon: int = 17, dt: float = 0.02) -> dict[str, np.ndarray]:
         now = self.world.time
-        laid_out = self.world.task.ground_truth(self.world.model, self.world.data)
-        if (
-            self._plan_q is None
-            or now < self._t0
-            or not np.array_equal(laid_out["cloth/flat_vertices"], self._planned_for)
-        ):
+        if self._plan_q is None or now < self._t0 or self.world.episode != self._episode:
             self.plan()  # a new episode (also when the world was reset without reset())
         t = now + dt * np.arange(horizon)
         return {"actions": self.at(t).astype(np.float32)}
@@ -192,13 +187,15 @@ class FoldExpert:
 
     @property
     def end_time(self) -> float:
-        return self._t0 + self.motion.duration
+        """Sim time at which the plan is complete (planning now, if no plan is current)."""
+        current = self._plan_q is not None and self.world.episode == self._episode
+        return (self._t0 if current else self.world.time) + self.motion.duration
 
     # --- planning --------------------------------------------------------------------------
     def plan(self) -> None:
         """Plan the whole fold from the present cloth and arm state (world ground truth)."""
         gt = self.world.ground_truth()
-        self._planned_for = gt["cloth/flat_vertices"]
+        self._episode = self.world.episode
         nx, ny = (int(v) for v in gt["cloth/grid"])
         verts = gt["cloth/vertices"].reshape(nx, ny, 3)
         q14 = self.world.qpos14()
