@@ -208,6 +208,7 @@ class DrillRun:
     sim_s: float
     wall_s: float
     out_dir: Path | None = None
+    summary: dict[str, Any] = field(default_factory=dict)  # the episode's summary.json
 
     def as_json(self) -> dict[str, Any]:
         measured = {**self.result.measured, "sim_s": self.sim_s, "wall_s": round(self.wall_s, 2),
@@ -261,7 +262,7 @@ def run_drill(plan: DrillPlan, out_dir: Path | None = None, progress: Any = None
     if out_dir is not None:
         write_json_atomic(out_dir / "summary.json", summary)
     return DrillRun(plan, judge(plan.drill, summary), float(summary.get("sim_time_s", 0.0)),
-                    time.monotonic() - t0, out_dir)
+                    time.monotonic() - t0, out_dir, summary)
 
 
 def check(plans: list[DrillPlan]) -> list[int]:
