@@ -69,7 +69,9 @@ class QwenVLBackbone(nn.Module):
         from transformers import AutoProcessor, Qwen3VLForConditionalGeneration
 
         try:
-            full = Qwen3VLForConditionalGeneration.from_pretrained(path, dtype=dtype)
+            # local_files_only: nothing is ever downloaded at run time
+            full = Qwen3VLForConditionalGeneration.from_pretrained(
+                path, dtype=dtype, local_files_only=True)
         except OSError as e:
             first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
             raise PolicyError(
@@ -77,7 +79,7 @@ class QwenVLBackbone(nn.Module):
                 "the weights, or a hub id already in the Hugging Face cache"
             ) from None
         try:
-            processor = AutoProcessor.from_pretrained(path)
+            processor = AutoProcessor.from_pretrained(path, local_files_only=True)
         except (OSError, ValueError, TypeError):
             processor = None  # weights only: encode_ids still works; forward says what is missing
         return cls(full.model, processor, cameras)
