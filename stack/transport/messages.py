@@ -100,8 +100,14 @@ def decode_request(data: bytes, meta: dict[str, Any]) -> dict[str, Any]:
     _require(type(r["seed"]) is int and SEED_RANGE[0] <= r["seed"] < SEED_RANGE[1],
              "request: 'seed' must be an integer in [0, 2^63)")
     r["obs"] = _check_obs(r["obs"], meta)
+    r["obs"]["state"] = r["obs"]["state"].copy()
     if r["guide"] is not None:
         r["guide"] = _check_guide(r["guide"], meta)
+        for k in ("actions", "weights"):
+            r["guide"][k] = r["guide"][k].copy()
+    # Small arrays are the policy's own (writable) copies; camera frames stay read-only
+    # views into the received frame (no 1 MB copy per chunk): a policy must not write
+    # into its observation's images.
     return r
 
 

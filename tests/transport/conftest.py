@@ -65,3 +65,23 @@ def server_process():
     yield make
     for sp in started:
         sp.kill()
+
+
+@pytest.fixture
+def served_core_tiny(endpoint):
+    """core_tiny served by `serve_policy_main` (what `stack serve-policy` runs) elsewhere."""
+    code = ("from stack.transport.server import serve_policy_main; "
+            f"serve_policy_main('core_tiny', '{endpoint}')")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    try:
+        ready, _, _ = select.select([proc.stdout], [], [], 60)
+        line = proc.stdout.readline() if ready else ""
+        assert line.startswith("serving policy 'core_tiny' on " + endpoint), (
+            line + (proc.stderr.read() if proc.poll() is not None else ""))
+        yield endpoint
+    finally:
+        proc.terminate()  # SIGTERM: the server closes and reports what it served
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 0 and "chunks served" in err, err

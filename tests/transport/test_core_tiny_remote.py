@@ -4,11 +4,6 @@ real-time-chunking guidance), with its routing."""
 
 from __future__ import annotations
 
-import os
-import select
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
@@ -27,25 +22,6 @@ def obs_for(p, seed: int, depth: bool = True) -> dict:
         "state": (rng.normal(size=14) * 0.1).astype(np.float32),
         "prompt": "fold the cloth",
     }
-
-
-@pytest.fixture
-def served_core_tiny(endpoint):
-    code = ("from stack.transport.server import serve_policy_main; "
-            f"serve_policy_main('core_tiny', '{endpoint}')")
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
-    try:
-        ready, _, _ = select.select([proc.stdout], [], [], 60)
-        line = proc.stdout.readline() if ready else ""
-        assert line.startswith("serving policy 'core_tiny' on " + endpoint), (
-            line + (proc.stderr.read() if proc.poll() is not None else ""))
-        yield endpoint
-    finally:
-        proc.terminate()  # SIGTERM: the server closes and reports what it served
-        _, err = proc.communicate(timeout=60)
-        assert proc.returncode == 0 and "chunks served" in err, err
 
 
 def test_core_tiny_remote_equals_local(served_core_tiny):
