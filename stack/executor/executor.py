@@ -102,8 +102,9 @@ class Executor:
 
     # -- episode ---------------------------------------------------------------------
 
-    def reset(self, q_measured: np.ndarray) -> None:
-        """Cold start: hold the measured pose (never zeros or a mean) until a chunk is usable."""
+    def reset(self, q_measured: np.ndarray, seed: int = 0) -> None:
+        """Cold start: hold the measured pose (never zeros or a mean) until a chunk is
+        usable. `seed` seeds the simulated latency jitter of this episode."""
         q = np.asarray(q_measured, float)
         if q.shape != (14,) or not np.all(np.isfinite(q)):
             raise UserError("executor reset needs the 14 measured joint positions, all finite")
@@ -129,6 +130,7 @@ class Executor:
         self._command[:] = self._hold_pose
         self._active_chunk = None
         self.stats.reset(self._hold_pose)
+        self.latency.reseed(seed)
         self._ready = True
 
     # -- chunks ----------------------------------------------------------------------

@@ -27,6 +27,9 @@ class LatencyModel:
         self.seconds: float | None = None if cfg.seconds == "auto" else float(cfg.seconds)
         self._rng = np.random.default_rng(seed)
 
+    def reseed(self, seed: int) -> None:
+        self._rng = np.random.default_rng(seed)
+
     def calibrate(self, infer: Callable[[], object]) -> float:
         """Time `infer` (one policy call) warm-up times; keep the median as the delay.
 
