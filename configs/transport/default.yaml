@@ -3,7 +3,8 @@
 # a client connects to the endpoint it is given and listens nowhere.
 # To expose the bus beyond this machine, start from secure.example.yaml.
 mode: peer
-listen: [tcp/127.0.0.1:17447]
+listen: [tcp/127.0.0.1:17447]          # where `stack serve-policy` listens
+streams_listen: [tcp/127.0.0.1:17448]  # where a running robot publishes its streams
 multicast_scouting: false
 gossip_scouting: false
 shared_memory: true        # large payloads between processes of one host go through shm

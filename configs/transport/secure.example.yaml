@@ -8,7 +8,8 @@
 # list then says who may do what: only the executor publishes commands and queries
 # the policy; watchers (any other authenticated client) may only read robot streams.
 mode: peer
-listen: [tls/0.0.0.0:17447]
+listen: [tls/0.0.0.0:17447]          # the policy server (GPU host)
+streams_listen: [tls/0.0.0.0:17448]  # the robot's streams (robot host)
 multicast_scouting: false
 gossip_scouting: false      # keep the topology what you configured: ACLs depend on it
 shared_memory: true

@@ -49,7 +49,8 @@ class AuthConfig:
 @dataclass
 class TransportConfig:
     mode: Literal["peer", "client", "router"] = "peer"
-    listen: list[str] = field(default_factory=lambda: ["tcp/127.0.0.1:17447"])
+    listen: list[str] = field(default_factory=lambda: ["tcp/127.0.0.1:17447"])  # policy server
+    streams_listen: list[str] = field(default_factory=lambda: ["tcp/127.0.0.1:17448"])  # robot
     multicast_scouting: bool = False
     gossip_scouting: bool = False
     shared_memory: bool = True  # zenoh moves large payloads through shm on one host

@@ -98,12 +98,21 @@ class StreamPublisher(StepSubscriber):
     depth frames every step would be about 50 MB/s for a viewer that rarely needs it.
     """
 
-    def __init__(self, streams: RobotStreams, camera_every: int = 5, depth: bool = True):
+    def __init__(
+        self, streams: RobotStreams, camera_every: int = 5, depth: bool = True,
+        session: zenoh.Session | None = None,
+    ):
         if camera_every < 1:
             raise ValueError("camera_every must be at least 1")
         self.streams = streams
         self.camera_every = camera_every
         self.depth = depth
+        self._session = session  # closed with the publisher when it opened one
+
+    def close(self) -> None:
+        self.streams.close()
+        if self._session is not None:
+            self._session.close()
 
     def on_step(self, rec: StepRecord) -> None:
         self.streams.publish_state(rec.obs)
@@ -111,6 +120,18 @@ class StreamPublisher(StepSubscriber):
             self.streams.publish_cameras(rec.obs, self.depth)
         self.streams.publish_health(rec.t, rec.z_mod, rec.health)
         self.streams.publish_command(rec.step, rec.t, rec.q_command)
+
+
+def open_stream_publisher(
+    robot_id: str, cfg: Any = None, camera_every: int = 5, depth: bool = True
+) -> StreamPublisher:
+    """A run's publisher on its own session, listening where the config says
+    (`streams_listen`, loopback by default) so that tools can connect and watch."""
+    from stack.transport.session import load_config, open_session
+
+    cfg = cfg or load_config()
+    session = open_session(cfg, listen=list(cfg.streams_listen))
+    return StreamPublisher(RobotStreams(session, robot_id), camera_every, depth, session)
 
 
 # -- watching ---------------------------------------------------------------------------

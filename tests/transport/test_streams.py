@@ -17,6 +17,7 @@ from stack.transport.streams import (
     RobotWatcher,
     StreamPublisher,
     decode_command,
+    open_stream_publisher,
 )
 
 
@@ -71,6 +72,25 @@ def test_a_watcher_sees_every_stream_of_a_run(bus):
     assert health["z_mod"] == 1 and health["sensors"]["cam_high/rgb"]["score"] is None
     assert sum(watcher.rejected.values()) == 0
     watcher.close()
+
+
+def test_a_run_publishes_where_the_config_says(endpoint):
+    import dataclasses
+
+    cfg = dataclasses.replace(load_config(), streams_listen=[endpoint])
+    pub = open_stream_publisher("aloha", cfg, camera_every=1)
+    try:
+        with open_session(cfg, listen=[], connect=[endpoint]) as tool:
+            watcher = RobotWatcher(tool, "aloha")
+            time.sleep(0.3)
+            obs = observation(0.0)
+            pub.on_step(StepRecord(step=0, t=0.0, obs=obs, q_measured=obs.qpos,
+                                   q_policy=obs.qpos, q_limited=obs.qpos, q_command=obs.qpos,
+                                   z_mod=1))
+            assert wait_for(lambda: watcher.received["cmd"] == 1)
+            watcher.close()
+    finally:
+        pub.close()
 
 
 def test_link_health_is_published(bus):
