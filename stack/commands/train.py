@@ -1,0 +1,81 @@
+"""`stack train --data DIR --config C --out DIR [--set key=value]... [--resume]`.
+
+Single process on CPU or one GPU; under `torchrun --nproc_per_node N -m stack.cli train
+...` every process trains on its slice of each batch (DDP) and rank 0 writes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+from stack.errors import UserError
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data", action="append", required=True, metavar="DIR",
+                   help="a `stack demos` dataset (repeat to train on several)")
+    p.add_argument("--config", required=True,
+                   help="training config (configs/train): core_tiny, dense_tiny, "
+                        "core_from_dense, or a YAML path")
+    p.add_argument("--out", required=True, help="output folder: checkpoints, metrics, final/")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a training-config key, e.g. steps=2000 or "
+                        "policy_overrides.p_drop=0.3")
+    p.add_argument("--resume", action="store_true",
+                   help="continue from the latest checkpoint in --out")
+    p.add_argument("--no-progress", dest="progress", action="store_false",
+                   help="no progress bar (metrics still go to OUT/metrics.jsonl)")
+
+
+def _command_line(args: argparse.Namespace) -> str:
+    parts = ["stack", "train"]
+    for d in args.data:
+        parts += ["--data", d]
+    parts += ["--config", args.config, "--out", args.out]
+    for s in args.overrides:
+        parts += ["--set", s]
+    return shlex.join(parts)
+
+
+def _writable(out: Path) -> None:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        raise UserError(f"cannot write to {out}: {e.strerror}; pick another --out") from None
+
+
+def train_command(args: argparse.Namespace) -> int:
+    from stack.train import load_train_config, prepare, train
+
+    cfg, path = load_train_config(args.config, args.overrides)
+    for d in args.data:
+        if not Path(d).is_dir():
+            raise UserError(f"--data {d} is not a folder: pass a `stack demos` dataset")
+    out = Path(args.out)
+    _writable(out)
+    meta = {"trained_by": "stack train", "command": _command_line(args),
+            "config_file": str(path)}
+    run = prepare(cfg, list(args.data), out, args.resume, meta)
+    try:
+        if run.start >= cfg.steps:
+            print(f"{out}: already trained to step {run.start} of {cfg.steps}: nothing to do "
+                  "(raise --set steps=N to train on)")
+        last = train(run, out, progress=args.progress)
+        if run.place.main and last:
+            util = "; ".join(
+                f"L{layer} " + " ".join(f"{u:.2f}" for u in us)
+                for layer, us in zip(last["core_layers"], last["expert_util"], strict=True))
+            print(f"{out / 'final'}: {run.meta['policy_config']} trained to step {cfg.steps} "
+                  f"(batch {cfg.batch}, {run.place.describe()}) in "
+                  f"{last['elapsed_s'] / 60:.1f} min; last loss {last['loss']:.4f} "
+                  f"(fm {last['fm']:.4f}){'; experts ' + util if util else ''}")
+            sys.stdout.flush()
+    finally:
+        run.place.close()
+    return 0

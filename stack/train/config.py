@@ -1,0 +1,73 @@
+"""The training recipe: one dataclass, loaded strictly from `configs/train/<name>.yaml`.
+
+Defaults are the paper's appendix (Tables "implementation and reproducibility
+details"): AdamW, warmup then cosine to a minimum LR, clip 1.0, weight decay 1e-8,
+action model LR 1e-4, VLM/interface LR 1e-5 and base LR 2.5e-5. The routing-loss
+weights (0.01 / 0.01) and the modality-dropout rate (0.2) belong to the model and live
+in the policy config; `policy_overrides` changes them (or any size) for one run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from stack import config as stack_config
+
+
+@dataclass
+class TrainConfig:
+    policy: str = "core_tiny"  # a policy config name (configs/policies) or YAML path
+    policy_overrides: dict[str, Any] = field(default_factory=dict)
+    # "random": a seeded fresh model; otherwise a dense checkpoint directory, converted to
+    # the CoRE config above (the paper's recipe: dense first, then CoRE with depth).
+    init: str = "random"
+    steps: int = 10_000
+    batch: int = 32  # the effective batch, split over torchrun processes
+    lr_action: float = 1e-4  # the Action DiT
+    lr_backbone: float = 1e-5  # the vision-language backbone ("VLM/interface")
+    lr_base: float = 2.5e-5  # everything else (the depth projector)
+    weight_decay: float = 1e-8
+    warmup_steps: int = 500
+    schedule: Literal["cosine", "constant"] = "cosine"
+    min_lr: float = 1e-6  # the cosine's floor, for every group
+    clip: float = 1.0  # max gradient norm; 0 turns clipping off
+    betas: tuple[float, float] = (0.9, 0.999)
+    ema: float = 0.0  # EMA decay of the weights (e.g. 0.999); 0 = no EMA
+    action_stream: Literal["action", "target"] = "action"  # what the chunk is read from
+    seed: int = 0
+    device: str = "auto"  # auto | cpu | cuda | cuda:N
+    threads: int = 0  # torch intra-op threads on CPU; 0 = torch's default
+    checkpoint_every: int = 1000
+    keep_checkpoints: int = 3  # older step checkpoints are deleted (the final one stays)
+    log_every: int = 10
+    rerun: bool = False  # also log scalars to OUT/train.rrd
+
+    def __post_init__(self) -> None:
+        def need(ok: bool, msg: str) -> None:
+            if not ok:
+                raise ValueError(msg)
+
+        need(self.steps >= 1, "steps must be >= 1")
+        need(self.batch >= 1, "batch must be >= 1")
+        for name in ("lr_action", "lr_backbone", "lr_base"):
+            need(getattr(self, name) >= 0.0, f"{name} must be >= 0")
+        need(self.min_lr >= 0.0, "min_lr must be >= 0")
+        need(self.weight_decay >= 0.0, "weight_decay must be >= 0")
+        need(self.warmup_steps >= 0, "warmup_steps must be >= 0")
+        need(self.clip >= 0.0, "clip must be >= 0 (0 = off)")
+        need(all(0.0 <= b < 1.0 for b in self.betas), "betas must lie in [0, 1)")
+        need(0.0 <= self.ema < 1.0, "ema must be in [0, 1) (0 = off)")
+        need(self.checkpoint_every >= 1, "checkpoint_every must be >= 1")
+        need(self.keep_checkpoints >= 1, "keep_checkpoints must be >= 1")
+        need(self.log_every >= 1, "log_every must be >= 1")
+        need(self.threads >= 0, "threads must be >= 0")
+        need(self.device == "auto" or self.device == "cpu" or self.device.startswith("cuda"),
+             "device must be auto, cpu, cuda or cuda:N")
+
+
+def load_train_config(name: str, overrides: list[str] = ()) -> tuple[TrainConfig, Path]:
+    """`configs/train/<name>.yaml` (or a YAML path) with `--set key=value` overrides."""
+    path = stack_config.named_config("train", name)
+    return stack_config.load(TrainConfig, path, list(overrides)), path

@@ -1,0 +1,258 @@
+"""The training loop: batches in, AdamW steps, metrics and checkpoints out.
+
+Every random choice hangs off the config's seed and the step: which samples step s
+trains on (`BatchOrder`), and the generator that `CoreVLA.loss` draws modality dropout,
+noise and flow times from (seeded by seed, step and rank). So a run is deterministic
+for a seed on CPU, and a resumed run continues exactly as the uninterrupted one would.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn.parallel import DistributedDataParallel
+from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
+
+import policy
+from stack import config as stack_config
+from stack.errors import UserError
+from stack.progress import bar
+from stack.train import state as ckpt
+from stack.train.config import TrainConfig
+from stack.train.data import BatchOrder, DemoData
+from stack.train.distributed import Place, setup
+from stack.train.metrics import MetricsLog
+from stack.train.optim import make_optimizer, set_lr
+
+# Keys that may change between a run and its resume (they do not change what is learned).
+RESUMABLE_CHANGES = ("steps", "checkpoint_every", "keep_checkpoints", "log_every", "rerun",
+                     "device", "threads")
+
+
+class LossModule(nn.Module):
+    """DDP syncs gradients through forward(): the policy's loss, as a forward."""
+
+    def __init__(self, model: policy.CoreVLA) -> None:
+        super().__init__()
+        self.model = model
+
+    def forward(self, batch: dict, generator: torch.Generator) -> tuple[torch.Tensor, dict]:
+        return self.model.loss(batch, generator)
+
+
+def policy_config(cfg: TrainConfig) -> policy.PolicyConfig:
+    try:
+        return policy.load_config(cfg.policy, cfg.policy_overrides)
+    except policy.PolicyError as e:
+        raise UserError(str(e)) from None
+
+
+def build_model(cfg: TrainConfig, pcfg: policy.PolicyConfig, data_stats: dict
+                ) -> tuple[policy.CoreVLA, dict]:
+    """-> (model, stats). A random init takes the data's stats; a checkpoint keeps its own."""
+    if cfg.init == "random":
+        model = policy.build(pcfg, seed=cfg.seed)
+        model.set_stats(data_stats)
+        return model, data_stats
+    try:
+        src, _ = policy.load_checkpoint(cfg.init)
+        if src.cfg.dense and not pcfg.dense:  # the paper's recipe: convert, then train on
+            model = policy.dense_to_core(src, pcfg, seed=cfg.seed)
+            model.set_stats(src.stats())
+        elif src.cfg == pcfg:  # continue training (fine-tuning) the same architecture
+            model = src
+        else:
+            raise UserError(
+                f"init checkpoint {cfg.init} is a {'dense' if src.cfg.dense else 'CoRE'} "
+                f"'{src.cfg.name}' model that cannot start '{pcfg.name}': init from a dense "
+                "checkpoint of the same sizes, or from one with this exact config"
+            )
+    except policy.PolicyError as e:
+        raise UserError(f"init: {e}") from None
+    return model, src.stats()
+
+
+def noise_generator(seed: int, step: int, rank: int, device: torch.device) -> torch.Generator:
+    s = int(np.random.SeedSequence([seed, step, rank]).generate_state(1)[0])
+    return torch.Generator(device=device).manual_seed(s)
+
+
+def _to(batch: dict, device: torch.device) -> dict:
+    def move(v: Any) -> Any:
+        if isinstance(v, torch.Tensor):
+            return v.to(device, non_blocking=True)
+        if isinstance(v, dict):
+            return {k: move(x) for k, x in v.items()}
+        return v
+
+    return move(batch)
+
+
+def _check_resume(doc: dict, cfg: TrainConfig, path: Path) -> None:
+    old, new = doc.get("train_config", {}), stack_config.to_dict(cfg)
+    diff = [k for k in new if k not in RESUMABLE_CHANGES and old.get(k) != new[k]]
+    if diff:
+        k = diff[0]
+        raise UserError(
+            f"{path} was trained with {k}={old.get(k)!r}, not {new[k]!r}: resume with the "
+            "same config, or train into a new --out"
+        )
+
+
+@dataclasses.dataclass
+class Run:
+    """What one training run is made of (rank 0 holds the writers)."""
+
+    cfg: TrainConfig
+    place: Place
+    data: DemoData
+    model: policy.CoreVLA
+    stats: dict
+    opt: torch.optim.AdamW
+    ema: AveragedModel | None
+    start: int
+    meta: dict
+
+
+def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool,
+            meta: dict) -> Run:
+    place = setup(cfg.device)
+    if cfg.threads and place.device.type == "cpu":
+        torch.set_num_threads(cfg.threads)
+    if cfg.batch % place.world:
+        raise UserError(f"batch {cfg.batch} does not split over {place.world} processes: "
+                        f"pick a multiple of {place.world}")
+    pcfg = policy_config(cfg)
+    data = DemoData(data_roots, pcfg.cameras, pcfg.image_size, pcfg.horizon, pcfg.state_dim,
+                    pcfg.action_dim, pcfg.uses_depth, cfg.action_stream)
+    model, stats = build_model(cfg, pcfg, data.stats())
+    model.to(place.device).train()
+    ema = (AveragedModel(model, multi_avg_fn=get_ema_multi_avg_fn(cfg.ema), use_buffers=True)
+           if cfg.ema > 0 else None)
+    opt = make_optimizer(model, cfg)
+    start = 0
+    have = ckpt.step_dirs(out)
+    if have and not resume:
+        raise UserError(f"{out} already holds a training run ({have[-1].name}): pass --resume "
+                        "to continue it, or choose another --out")
+    if have:
+        doc, tensors = ckpt.read_state(have[-1])
+        _check_resume(doc, cfg, have[-1])
+        ckpt.restore(doc, tensors, model, ema, opt, place.device)
+        start = int(doc["step"])
+        meta = {**meta, "elapsed_before_s": doc.get("elapsed_s", 0.0)}
+    meta = {**meta, "data": data.describe(), "train_config": stack_config.to_dict(cfg),
+            "policy_config": pcfg.name, "device": place.describe(), "world_size": place.world,
+            "dataset_frames": len(data), "torch": torch.__version__}
+    return Run(cfg, place, data, model, stats, opt, ema, start, meta)
+
+
+def _window_row(step: int, sums: dict, n: int, lrs: dict, util: torch.Tensor, place: Place,
+                layers: list[int], rate: float, elapsed: float) -> dict:
+    vals = place.mean(torch.stack([sums[k] for k in ("loss", "fm", "sel", "moe", "grad_norm",
+                                                     "z_mod_rate")]) / n)
+    util = place.mean(util / n) if util.numel() else util
+    keys = ("loss", "fm", "sel", "moe", "grad_norm", "z_mod_rate")
+    row: dict[str, Any] = {"step": step, **{k: float(v) for k, v in zip(keys, vals, strict=True)}}
+    row.update({"lr": lrs, "core_layers": layers, "expert_util": util.tolist(),
+                "steps_per_s": rate, "elapsed_s": elapsed})
+    return row
+
+
+def train(run: Run, out: Path, progress: bool = True) -> dict:
+    """Train from run.start to cfg.steps; -> the last metrics row (rank 0) or {}."""
+    cfg, place, model, opt, ema = run.cfg, run.place, run.model, run.opt, run.ema
+    loss_fn: nn.Module = LossModule(model)
+    if place.distributed:
+        # Experts a step routes no token to, or the depth projector on an all-z_mod=0
+        # batch, get no gradient: DDP must be told to expect that.
+        ids = [place.device.index] if place.device.type == "cuda" else None
+        loss_fn = DistributedDataParallel(loss_fn, device_ids=ids, find_unused_parameters=True)
+    order = BatchOrder(len(run.data), cfg.batch, cfg.seed)
+    per = cfg.batch // place.world
+    log = MetricsLog(out, run.start, cfg.rerun) if place.main else None
+    pbar = bar(cfg.steps, f"train {run.meta['policy_config']}", "step",
+               enabled=progress and place.main)
+    pbar.update(run.start)
+    layers = list(model.cfg.routed_layers)
+    zeros = {k: torch.zeros((), device=place.device)
+             for k in ("loss", "fm", "sel", "moe", "grad_norm", "z_mod_rate")}
+    sums, util, n = dict(zeros), torch.zeros(0), 0
+    elapsed0 = float(run.meta.get("elapsed_before_s", 0.0))
+    t_start = t_win = time.perf_counter()
+    row: dict = {}
+    params = [p for p in model.parameters() if p.requires_grad]
+    for step in range(run.start, cfg.steps):
+        ids = order.at(step)[place.rank * per:(place.rank + 1) * per]
+        batch = _to(run.data.batch(ids), place.device)
+        lrs = set_lr(opt, step, cfg)
+        loss, info = loss_fn(batch, noise_generator(cfg.seed, step, place.rank, place.device))
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        norm = nn.utils.clip_grad_norm_(params, cfg.clip if cfg.clip > 0 else math.inf)
+        if not (torch.isfinite(loss) and torch.isfinite(norm)):
+            pbar.close()
+            raise UserError(
+                f"the loss became {float(loss)} at step {step}: lower the learning rates or "
+                "check the data, then --resume from the last checkpoint"
+            )
+        opt.step()
+        if ema is not None:
+            ema.update_parameters(model)
+        for k, v in (("loss", loss), ("fm", info["fm"]), ("sel", info["sel"]),
+                     ("moe", info["moe"]), ("grad_norm", norm), ("z_mod_rate", info["z_mod_rate"])):
+            sums[k] = sums[k] + v.detach().float()
+        u = info["expert_util"].detach().float()
+        util = util.to(u.device) + u if util.numel() else u.clone()
+        n += 1
+        done = step + 1
+        if done % cfg.log_every == 0 or done == cfg.steps:
+            now = time.perf_counter()
+            row = _window_row(done, sums, n, lrs, util, place, layers, n / (now - t_win),
+                              elapsed0 + now - t_start)
+            if log is not None:
+                log.log(row)
+            pbar.set_postfix_str(f"loss {row['loss']:.4f} fm {row['fm']:.4f} "
+                                 f"sel {row['sel']:.4f} moe {row['moe']:.3f}")
+            sums, util, n, t_win = dict(zeros), torch.zeros(0), 0, now
+        pbar.update(1)
+        if done % cfg.checkpoint_every == 0 or done == cfg.steps:
+            _checkpoint(run, out, done, elapsed0 + time.perf_counter() - t_start)
+    pbar.close()
+    if log is not None:
+        log.close()
+    if run.start < cfg.steps or not (out / "final").exists():
+        _final(run, out)
+    return row
+
+
+def _checkpoint(run: Run, out: Path, step: int, elapsed: float) -> None:
+    if run.place.main:
+        meta = {**run.meta, "step": step, "elapsed_s": elapsed, "ema": run.cfg.ema > 0}
+        state = {"train_config": meta["train_config"], "elapsed_s": elapsed, "seed": run.cfg.seed,
+                 "rng": "stateless: BatchOrder(seed) and noise_generator(seed, step, rank)"}
+        ckpt.save(out, step, run.model, run.ema, run.opt, run.stats, meta, state,
+                  run.cfg.keep_checkpoints)
+    run.place.barrier()
+
+
+def _final(run: Run, out: Path) -> None:
+    """OUT/final: the last step checkpoint's policy files alone (small, shippable)."""
+    if run.place.main:
+        last = ckpt.step_dirs(out)[-1]
+        tmp = out / "final.partial"
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir()
+        for name in ("config.json", "model.safetensors"):
+            shutil.copy2(last / name, tmp / name)
+        shutil.rmtree(out / "final", ignore_errors=True)
+        tmp.rename(out / "final")
+    run.place.barrier()

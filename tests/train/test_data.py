@@ -1,0 +1,79 @@
+"""Training samples: chunks, padding, units, stats, batch order."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from stack.dataset import complete_episodes, load_episode
+from stack.errors import UserError
+from stack.train.data import STD_FLOOR, BatchOrder, DemoData, seed_ranges
+from tests.train.conftest import CAMERAS, SIZE, STEPS, STRIDE
+
+
+def open_data(root, horizon=6, cameras=tuple(CAMERAS), use_depth=True, stream="action"):
+    return DemoData([root], cameras, SIZE, horizon, 14, 14, use_depth, stream)
+
+
+def test_chunk_follows_the_frame_and_repeats_the_last_action(dataset):
+    data = open_data(dataset)
+    ep = load_episode(complete_episodes(dataset)[0])
+    assert len(data) == 4 * STEPS // STRIDE
+    b = data.batch(np.array([0, 1]))  # frames at steps 0 and 2 of the first episode
+    np.testing.assert_array_equal(b["actions"][1].numpy(), ep["action"][2:8])
+    np.testing.assert_array_equal(b["state"][1].numpy(), ep["state"][1])
+    last = data.batch(np.array([STEPS // STRIDE - 1]))["actions"][0].numpy()  # step 22 of 24
+    np.testing.assert_array_equal(last[:2], ep["action"][22:24])
+    np.testing.assert_array_equal(last[2:], np.repeat(ep["action"][-1:], 4, axis=0))
+
+
+def test_images_stay_uint8_and_depth_is_metres_with_holes(dataset):
+    b = open_data(dataset).batch(np.array([3]))
+    assert b["images"]["cam_high"].dtype == torch.uint8
+    assert b["images"]["cam_high"].shape == (1, SIZE, SIZE, 3)
+    d = b["depth"]["cam_left_wrist"][0]
+    assert d.dtype == torch.float32
+    assert float(d[0, 0]) == 0.0  # the NaN hole stored as 0 mm stays "no reading"
+    assert abs(float(d[-1, -1]) - 0.8) < 1e-3  # 800 mm -> 0.8 m
+    assert bool(b["depth_valid"][0])
+    assert b["prompt"] == ["fold the cloth"]
+    assert "depth" not in open_data(dataset, use_depth=False).batch(np.array([3]))
+
+
+def test_camera_subset_and_order_follow_the_policy(dataset):
+    full = open_data(dataset).batch(np.array([5]))
+    sub = open_data(dataset, cameras=("cam_right_wrist", "cam_high")).batch(np.array([5]))
+    assert list(sub["images"]) == ["cam_right_wrist", "cam_high"]
+    torch.testing.assert_close(sub["images"]["cam_high"], full["images"]["cam_high"])
+
+
+def test_stats_come_from_the_data_and_are_floored(dataset):
+    data = open_data(dataset, stream="target")
+    eps = [load_episode(p) for p in complete_episodes(dataset)]
+    acts = np.concatenate([e["target"] for e in eps])
+    st = data.stats()
+    np.testing.assert_allclose(st["actions"]["mean"], acts.mean(0), rtol=1e-5, atol=1e-6)
+    assert min(st["state"]["std"]) >= STD_FLOOR
+    assert data.describe()[0]["seed_ranges"] == [[100, 103]]
+
+
+def test_batch_order_is_seeded_stateless_and_covers_each_epoch():
+    a, b = BatchOrder(10, 4, seed=3), BatchOrder(10, 4, seed=3)
+    first = np.concatenate([a.at(s) for s in range(5)])  # 20 samples = two epochs
+    assert sorted(first[:10]) == list(range(10)) and sorted(first[10:]) == list(range(10))
+    np.testing.assert_array_equal(b.at(3), a.at(3))  # any step, in any order
+    assert not np.array_equal(BatchOrder(10, 4, seed=4).at(0), a.at(0))
+
+
+def test_seed_ranges():
+    assert seed_ranges([3, 4, 5, 9, 11, 12]) == [[3, 5], [9, 9], [11, 12]]
+
+
+def test_mismatched_policy_is_one_clear_error(dataset):
+    with pytest.raises(UserError, match="stores 32 px frames but the policy takes 96"):
+        DemoData([dataset], tuple(CAMERAS), 96, 6, 14, 14, True)
+    with pytest.raises(UserError, match="missing cam_top"):
+        open_data(dataset, cameras=("cam_high", "cam_top"))
+    with pytest.raises(UserError, match="the policy wants 14 / 6"):
+        DemoData([dataset], tuple(CAMERAS), SIZE, 6, 14, 6, True)
