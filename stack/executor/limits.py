@@ -3,10 +3,11 @@
 From the blended target, a posture task (or a frame task per gripper in `ee`
 mode) asks for the whole step at once; mink's ConfigurationLimit (ranges less a
 margin), VelocityLimit (the description's vmax, scaled) and CollisionAvoidanceLimit
-(left arm vs right arm, each arm vs the table) cut it to what is allowed, solved as
-one QP with daqp. The filter integrates its own limited path (a reference the
-smoother then follows), so a target far away is approached at the velocity bound
-instead of being jumped to.
+(left arm vs right arm with one margin, each arm vs the table with another) cut it to
+what is allowed, solved as one QP with daqp (in joint mode the posture task's
+identity Hessian lets the range and velocity rows go in as simple bounds). The filter
+integrates its own limited path (a reference the smoother then follows), so a target
+far away is approached at the velocity bound instead of being jumped to.
 
 Grippers are not part of the kinematic chain: they get the range and velocity
 bound here directly. The model's other joints (finger slides, objects' free
