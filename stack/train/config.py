@@ -42,6 +42,9 @@ class TrainConfig:
     checkpoint_every: int = 1000
     keep_checkpoints: int = 3  # older step checkpoints are deleted (the final one stays)
     log_every: int = 10
+    val_episodes: int = 0  # hold the last N episodes out and log their loss
+    val_every: int = 500
+    val_batches: int = 4  # fixed batches (samples, noise, flow times) for a comparable curve
     rerun: bool = False  # also log scalars to OUT/train.rrd
 
     def __post_init__(self) -> None:
@@ -63,6 +66,9 @@ class TrainConfig:
         need(self.keep_checkpoints >= 1, "keep_checkpoints must be >= 1")
         need(self.log_every >= 1, "log_every must be >= 1")
         need(self.threads >= 0, "threads must be >= 0")
+        need(self.val_episodes >= 0, "val_episodes must be >= 0")
+        need(self.val_every >= 1 and self.val_batches >= 1,
+             "val_every and val_batches must be >= 1")
         need(self.device == "auto" or self.device == "cpu" or self.device.startswith("cuda"),
              "device must be auto, cpu, cuda or cuda:N")
 

@@ -138,15 +138,29 @@ class DemoData:
                         "std": np.maximum(x.std(0), STD_FLOOR).tolist()}
         return out
 
-    def describe(self) -> list[dict]:
-        """Per dataset: where, task, prompt, depth model and the seeds its episodes used."""
+    def split(self, n_val: int) -> tuple[np.ndarray, np.ndarray]:
+        """-> (train, validation) sample ids: the last n_val episodes are held out."""
+        if n_val and n_val >= len(self.episodes):
+            raise UserError(
+                f"val_episodes={n_val} leaves no episode to train on (the data has "
+                f"{len(self.episodes)}): lower it or record more demos"
+            )
+        held = np.arange(len(self.episodes) - n_val, len(self.episodes))
+        is_val = np.isin(self.ep_of, held)
+        return np.flatnonzero(~is_val), np.flatnonzero(is_val)
+
+    def describe(self, ids: np.ndarray | None = None) -> list[dict]:
+        """Per dataset: task, prompt, depth model and the seeds of the episodes in `ids`."""
+        used = set(range(len(self.episodes))) if ids is None else set(self.ep_of[ids].tolist())
         out = []
         for d, info in enumerate(self.infos):
-            seeds = sorted(e.seed for e, k in zip(self.episodes, self.ep_dataset, strict=True)
-                           if k == d)
+            seeds = sorted(e.seed for i, (e, k) in enumerate(
+                zip(self.episodes, self.ep_dataset, strict=True)) if k == d and i in used)
             out.append({"task": info.task, "prompt": info.prompt, "depth_noise": info.depth_noise,
-                        "robot": info.robot, "episodes": len(seeds), "seed_min": seeds[0],
-                        "seed_max": seeds[-1], "seed_ranges": seed_ranges(seeds)})
+                        "robot": info.robot, "episodes": len(seeds),
+                        "seed_min": seeds[0] if seeds else None,
+                        "seed_max": seeds[-1] if seeds else None,
+                        "seed_ranges": seed_ranges(seeds)})
         return out
 
     # ---- samples

@@ -61,6 +61,9 @@ class MetricsLog:
             s.log(f"train/lr/{part}", rr.Scalars(lr))
         for key in ("grad_norm", "z_mod_rate", "steps_per_s"):
             s.log(f"train/{key}", rr.Scalars(row[key]))
+        for key in ("val_fm", "val_fm_no_depth"):
+            if key in row:
+                s.log(f"train/val/{key[4:]}", rr.Scalars(row[key]))
         for layer, util in zip(row["core_layers"], row["expert_util"], strict=True):
             s.log(f"train/experts/layer{layer}", rr.Scalars(util))
 

@@ -120,6 +120,8 @@ class Run:
     ema: AveragedModel | None
     start: int
     meta: dict
+    train_ids: np.ndarray  # sample ids trained on
+    val_ids: np.ndarray  # held-out sample ids (may be empty)
 
 
 def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool,
@@ -133,6 +135,7 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool,
     pcfg = policy_config(cfg)
     data = DemoData(data_roots, pcfg.cameras, pcfg.image_size, pcfg.horizon, pcfg.state_dim,
                     pcfg.action_dim, pcfg.uses_depth, cfg.action_stream)
+    train_ids, val_ids = data.split(cfg.val_episodes)
     model, stats = build_model(cfg, pcfg, data.stats())
     model.to(place.device).train()
     ema = (AveragedModel(model, multi_avg_fn=get_ema_multi_avg_fn(cfg.ema), use_buffers=True)
@@ -149,10 +152,12 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool,
         ckpt.restore(doc, tensors, model, ema, opt, place.device)
         start = int(doc["step"])
         meta = {**meta, "elapsed_before_s": doc.get("elapsed_s", 0.0)}
-    meta = {**meta, "data": data.describe(), "train_config": stack_config.to_dict(cfg),
+    if len(val_ids):
+        meta = {**meta, "validation_data": data.describe(val_ids)}
+    meta = {**meta, "data": data.describe(train_ids), "train_config": stack_config.to_dict(cfg),
             "policy_config": pcfg.name, "device": place.describe(), "world_size": place.world,
             "dataset_frames": len(data), "torch": torch.__version__}
-    return Run(cfg, place, data, model, stats, opt, ema, start, meta)
+    return Run(cfg, place, data, model, stats, opt, ema, start, meta, train_ids, val_ids)
 
 
 def _window_row(step: int, sums: dict, n: int, lrs: dict, util: torch.Tensor, place: Place,
@@ -167,6 +172,29 @@ def _window_row(step: int, sums: dict, n: int, lrs: dict, util: torch.Tensor, pl
     return row
 
 
+@torch.no_grad()
+def validate(run: Run) -> dict[str, float]:
+    """Flow-matching loss on fixed held-out batches, with depth as recorded and without.
+
+    The samples, noise and flow times are the same at every evaluation, so the curve
+    moves only with the weights (the EMA weights when EMA is on: what ships).
+    """
+    cfg = run.cfg
+    model = run.ema.module if run.ema is not None else run.model
+    ids = np.random.default_rng([cfg.seed, 7]).permutation(run.val_ids)
+    ids = ids[: cfg.val_batches * cfg.batch]
+    out: dict[str, list[float]] = {"val_fm": [], "val_fm_no_depth": []}
+    for i, chunk in enumerate(np.array_split(ids, min(cfg.val_batches, len(ids)))):
+        batch = _to(run.data.batch(chunk), run.place.device)
+        gen = noise_generator(cfg.seed, 2**40 + i, 0, run.place.device)
+        out["val_fm"].append(float(model.loss(batch, gen)[1]["fm"]))
+        if model.cfg.uses_depth:  # the RGB-only path: depth marked unavailable
+            batch["depth_valid"] = torch.zeros_like(batch["depth_valid"])
+            gen = noise_generator(cfg.seed, 2**40 + i, 0, run.place.device)
+            out["val_fm_no_depth"].append(float(model.loss(batch, gen)[1]["fm"]))
+    return {k: float(np.mean(v)) for k, v in out.items() if v}
+
+
 def train(run: Run, out: Path, progress: bool = True) -> dict:
     """Train from run.start to cfg.steps; -> the last metrics row (rank 0) or {}."""
     cfg, place, model, opt, ema = run.cfg, run.place, run.model, run.opt, run.ema
@@ -176,7 +204,7 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
         # batch, get no gradient: DDP must be told to expect that.
         ids = [place.device.index] if place.device.type == "cuda" else None
         loss_fn = DistributedDataParallel(loss_fn, device_ids=ids, find_unused_parameters=True)
-    order = BatchOrder(len(run.data), cfg.batch, cfg.seed)
+    order = BatchOrder(len(run.train_ids), cfg.batch, cfg.seed)
     per = cfg.batch // place.world
     log = MetricsLog(out, run.start, cfg.rerun) if place.main else None
     pbar = bar(cfg.steps, f"train {run.meta['policy_config']}", "step",
@@ -191,7 +219,7 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
     row: dict = {}
     params = [p for p in model.parameters() if p.requires_grad]
     for step in range(run.start, cfg.steps):
-        ids = order.at(step)[place.rank * per:(place.rank + 1) * per]
+        ids = run.train_ids[order.at(step)[place.rank * per:(place.rank + 1) * per]]
         batch = _to(run.data.batch(ids), place.device)
         lrs = set_lr(opt, step, cfg)
         loss, info = loss_fn(batch, noise_generator(cfg.seed, step, place.rank, place.device))
@@ -214,15 +242,18 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
         util = util.to(u.device) + u if util.numel() else u.clone()
         n += 1
         done = step + 1
-        if done % cfg.log_every == 0 or done == cfg.steps:
+        val_now = len(run.val_ids) > 0 and (done % cfg.val_every == 0 or done == cfg.steps)
+        if done % cfg.log_every == 0 or done == cfg.steps or val_now:
             now = time.perf_counter()
             row = _window_row(done, sums, n, lrs, util, place, layers, n / (now - t_win),
                               elapsed0 + now - t_start)
+            if val_now and place.main:
+                row.update(validate(run))
             if log is not None:
                 log.log(row)
             pbar.set_postfix_str(f"loss {row['loss']:.4f} fm {row['fm']:.4f} "
                                  f"sel {row['sel']:.4f} moe {row['moe']:.3f}")
-            sums, util, n, t_win = dict(zeros), torch.zeros(0), 0, now
+            sums, util, n, t_win = dict(zeros), torch.zeros(0), 0, time.perf_counter()
         pbar.update(1)
         if done % cfg.checkpoint_every == 0 or done == cfg.steps:
             _checkpoint(run, out, done, elapsed0 + time.perf_counter() - t_start)

@@ -96,9 +96,16 @@ def test_resume_continues_exactly(baseline, dataset, tmp_path, monkeypatch):
 def test_training_reduces_the_loss(dataset, tmp_path):
     cfg = write_config(tmp_path / "train.yaml", steps=40, batch=8, checkpoint_every=40,
                        log_every=10, lr_action=3e-3, lr_backbone=3e-3, lr_base=3e-3,
+                       val_episodes=1, val_every=20, val_batches=2,
                        policy_overrides={"p_drop": 0.0})
     assert train_command(args(dataset, cfg, tmp_path / "out")) == 0
-    trained = policy.load(tmp_path / "out" / "final").model
+    got = read_metrics(tmp_path / "out")
+    assert [r["step"] for r in got if "val_fm" in r] == [20, 40]
+    assert all("val_fm_no_depth" in r for r in got if "val_fm" in r)
+    final = policy.load(tmp_path / "out" / "final")
+    assert final.meta["data"][0]["seed_ranges"] == [[100, 102]]  # the last episode held out
+    assert final.meta["validation_data"][0]["seed_ranges"] == [[103, 103]]
+    trained = final.model
     pcfg = trained.cfg
     fresh = policy.build(pcfg, seed=0)
     data = DemoData([dataset], pcfg.cameras, pcfg.image_size, pcfg.horizon, 14, 14, True)
@@ -162,6 +169,7 @@ def _broken_copy(dataset, tmp_path):
     ("config_key", "unknown key 'bogus'"),
     ("policy_key", "unknown key 'bogus'"),
     ("bad_value", "steps must be >= 1"),
+    ("all_held_out", "leaves no episode to train on"),
     ("unknown_config", "unknown train 'nope'"),
 ])
 def test_bad_input_is_one_clear_error(case, match, dataset, tmp_path):
@@ -193,6 +201,8 @@ def test_bad_input_is_one_clear_error(case, match, dataset, tmp_path):
         sets = ["policy_overrides.bogus=1"]
     elif case == "bad_value":
         sets = ["steps=0"]
+    elif case == "all_held_out":
+        sets = ["val_episodes=4"]
     elif case == "unknown_config":
         config = "nope"
     with pytest.raises(UserError, match=match) as err:
