@@ -216,11 +216,12 @@ def serve_policy_main(
     cfg = load_config(config, overrides)
     listen = listen or cfg.listen[0]
     choice = policies.choose(policy_spec, policies.SCRIPTED, "serve-policy")
-    if choice.kind in ("scripted", "remote"):
-        raise UserError(
-            f"--policy {policy_spec} cannot be served: the scripted expert needs the twin's "
-            f"ground truth and a remote policy is already served; give a checkpoint or config"
-        )
+    if choice.kind == "scripted":
+        raise UserError("--policy scripted cannot be served: the scripted expert reads the "
+                        "twin's ground truth; give a checkpoint or a policy config name")
+    if choice.kind == "remote":
+        raise UserError(f"--policy {policy_spec} is already a served policy: give a checkpoint "
+                        f"or a policy config name to serve")
     policy = policies.load(choice, scripted_factory=None, seed=seed)
     server = serve_policy(
         policy, listen, name or policy_name(policy_spec), cfg, identity=_identity(choice, seed),

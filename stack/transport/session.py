@@ -172,10 +172,11 @@ def open_session(
         return zenoh.open(zc)
     except zenoh.ZError as e:
         where = ", ".join(listen if listen is not None else cfg.listen) or "nowhere"
-        raise UserError(
-            f"cannot open the zenoh session (listening on {where}): {_first_line(e)}; "
-            f"is the port already in use?"
-        ) from None
+        if "Address already in use" in str(e):
+            raise UserError(f"{where} is already in use: stop what listens there or "
+                            f"choose another port") from None
+        raise UserError(f"cannot open a zenoh session listening on {where}: "
+                        f"{_first_line(e)}") from None
 
 
 def _must_exist(path: str, key: str) -> Path:
@@ -186,4 +187,6 @@ def _must_exist(path: str, key: str) -> Path:
 
 
 def _first_line(e: Exception) -> str:
-    return str(e).strip().splitlines()[0][:300] if str(e).strip() else type(e).__name__
+    """zenoh's message without the source locations it appends."""
+    text = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+    return text.split(" at /")[0][:300]

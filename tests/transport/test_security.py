@@ -234,3 +234,9 @@ def test_only_the_executor_publishes_commands(pki, endpoint):
         viewer.close()
     finally:
         robot_node.close()
+
+
+def test_a_port_in_use_is_one_clear_line(endpoint):
+    with open_session(load_config(), listen=[endpoint]), \
+            pytest.raises(UserError, match="already in use: stop what listens there"):
+        open_session(load_config(), listen=[endpoint])
