@@ -36,6 +36,7 @@ class TrainConfig:
     betas: tuple[float, float] = (0.9, 0.999)
     ema: float = 0.0  # EMA decay of the weights (e.g. 0.999); 0 = no EMA
     action_stream: Literal["action", "target"] = "action"  # what the chunk is read from
+    augment_shift: int = 0  # random shift of every camera frame by up to N pixels; 0 = off
     seed: int = 0
     device: str = "auto"  # auto | cpu | cuda | cuda:N
     threads: int = 0  # torch intra-op threads on CPU; 0 = torch's default
@@ -66,6 +67,7 @@ class TrainConfig:
         need(self.keep_checkpoints >= 1, "keep_checkpoints must be >= 1")
         need(self.log_every >= 1, "log_every must be >= 1")
         need(self.threads >= 0, "threads must be >= 0")
+        need(self.augment_shift >= 0, "augment_shift must be >= 0 (pixels; 0 = off)")
         need(self.val_episodes >= 0, "val_episodes must be >= 0")
         need(self.val_every >= 1 and self.val_batches >= 1,
              "val_every and val_batches must be >= 1")

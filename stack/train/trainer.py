@@ -26,6 +26,7 @@ from stack import config as stack_config
 from stack.errors import UserError
 from stack.progress import bar
 from stack.train import state as ckpt
+from stack.train.augment import random_shift
 from stack.train.config import TrainConfig
 from stack.train.data import BatchOrder, DemoData
 from stack.train.distributed import Place, setup
@@ -220,7 +221,9 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
     params = [p for p in model.parameters() if p.requires_grad]
     for step in range(run.start, cfg.steps):
         ids = run.train_ids[order.at(step)[place.rank * per:(place.rank + 1) * per]]
-        batch = _to(run.data.batch(ids), place.device)
+        batch = random_shift(run.data.batch(ids), cfg.augment_shift,
+                             np.random.default_rng([cfg.seed, step, place.rank, 1]))
+        batch = _to(batch, place.device)
         lrs = set_lr(opt, step, cfg)
         loss, info = loss_fn(batch, noise_generator(cfg.seed, step, place.rank, place.device))
         opt.zero_grad(set_to_none=True)

@@ -77,3 +77,18 @@ def test_mismatched_policy_is_one_clear_error(dataset):
         open_data(dataset, cameras=("cam_high", "cam_top"))
     with pytest.raises(UserError, match="the policy wants 14 / 6"):
         DemoData([dataset], tuple(CAMERAS), SIZE, 6, 14, 6, True)
+
+
+def test_random_shift_moves_rgb_and_depth_together(dataset):
+    from stack.train.augment import random_shift
+
+    b = open_data(dataset).batch(np.array([4, 5]))
+    s = random_shift(b, 3, np.random.default_rng(0))
+    assert s["images"]["cam_high"].dtype == torch.uint8
+    assert not torch.equal(s["images"]["cam_high"], b["images"]["cam_high"])
+    for c in CAMERAS:  # the bright square and the near depth patch stay registered
+        bright = s["images"][c][..., 0] > 200
+        torch.testing.assert_close(bright, (s["depth"][c] - 0.6).abs() < 1e-3)
+    assert random_shift(b, 0, np.random.default_rng(0)) is b
+    again = random_shift(b, 3, np.random.default_rng(0))
+    assert torch.equal(again["depth"]["cam_left_wrist"], s["depth"]["cam_left_wrist"])

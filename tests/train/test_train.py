@@ -31,9 +31,9 @@ def weights(path):
 
 @pytest.fixture(scope="module")
 def baseline(dataset, tmp_path_factory):
-    """6 steps, checkpoints at 3 and 6, uninterrupted."""
+    """6 steps, checkpoints at 3 and 6, uninterrupted; EMA and shifts on (both must resume)."""
     root = tmp_path_factory.mktemp("baseline")
-    cfg = write_config(root / "train.yaml")
+    cfg = write_config(root / "train.yaml", ema=0.9, augment_shift=2)
     assert train_command(args(dataset, cfg, root / "out")) == 0
     return cfg, root / "out"
 
