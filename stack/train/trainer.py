@@ -97,7 +97,7 @@ def _to(batch: dict, device: torch.device) -> dict:
     return move(batch)
 
 
-def _check_resume(doc: dict, cfg: TrainConfig, path: Path) -> None:
+def _check_resume(doc: dict, cfg: TrainConfig, data: list[dict], path: Path) -> None:
     old, new = doc.get("train_config", {}), stack_config.to_dict(cfg)
     diff = [k for k in new if k not in RESUMABLE_CHANGES and old.get(k) != new[k]]
     if diff:
@@ -105,6 +105,11 @@ def _check_resume(doc: dict, cfg: TrainConfig, path: Path) -> None:
         raise UserError(
             f"{path} was trained with {k}={old.get(k)!r}, not {new[k]!r}: resume with the "
             "same config, or train into a new --out"
+        )
+    if doc.get("data") != data:  # other episodes: the batch stream would not be the same
+        raise UserError(
+            f"{path} was trained on other episodes than --data holds now: resume with the same "
+            "data, or start a new --out with --set init=<this run>/final to train on"
         )
 
 
@@ -133,6 +138,10 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool,
     if cfg.batch % place.world:
         raise UserError(f"batch {cfg.batch} does not split over {place.world} processes: "
                         f"pick a multiple of {place.world}")
+    have = ckpt.step_dirs(out)
+    if have and not resume:
+        raise UserError(f"{out} already holds a training run ({have[-1].name}): pass --resume "
+                        "to continue it, or choose another --out")
     pcfg = policy_config(cfg)
     data = DemoData(data_roots, pcfg.cameras, pcfg.image_size, pcfg.horizon, pcfg.state_dim,
                     pcfg.action_dim, pcfg.uses_depth, cfg.action_stream)
@@ -143,13 +152,9 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool,
            if cfg.ema > 0 else None)
     opt = make_optimizer(model, cfg)
     start = 0
-    have = ckpt.step_dirs(out)
-    if have and not resume:
-        raise UserError(f"{out} already holds a training run ({have[-1].name}): pass --resume "
-                        "to continue it, or choose another --out")
     if have:
         doc, tensors = ckpt.read_state(have[-1])
-        _check_resume(doc, cfg, have[-1])
+        _check_resume(doc, cfg, data.describe(train_ids), have[-1])
         ckpt.restore(doc, tensors, model, ema, opt, place.device)
         start = int(doc["step"])
         meta = {**meta, "elapsed_before_s": doc.get("elapsed_s", 0.0)}
@@ -271,7 +276,8 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
 def _checkpoint(run: Run, out: Path, step: int, elapsed: float) -> None:
     if run.place.main:
         meta = {**run.meta, "step": step, "elapsed_s": elapsed, "ema": run.cfg.ema > 0}
-        state = {"train_config": meta["train_config"], "elapsed_s": elapsed, "seed": run.cfg.seed,
+        state = {"train_config": meta["train_config"], "data": meta["data"],
+                 "elapsed_s": elapsed, "seed": run.cfg.seed,
                  "rng": "stateless: BatchOrder(seed) and noise_generator(seed, step, rank)"}
         ckpt.save(out, step, run.model, run.ema, run.opt, run.stats, meta, state,
                   run.cfg.keep_checkpoints)

@@ -91,6 +91,10 @@ def test_resume_continues_exactly(baseline, dataset, tmp_path, monkeypatch):
     assert all(torch.equal(a[k], b[k]) for k in a)
     with pytest.raises(UserError, match="trained with lr_action"):
         train_command(args(dataset, cfg, tmp_path / "run", "lr_action=0.1", resume=True))
+    fewer = _broken_copy(dataset, tmp_path)
+    shutil.rmtree(sorted((fewer / "episodes").glob("s*"))[-1])
+    with pytest.raises(UserError, match="other episodes"):
+        train_command(args(fewer, cfg, tmp_path / "run", resume=True))
 
 
 def test_training_reduces_the_loss(dataset, tmp_path):
