@@ -135,7 +135,7 @@ class CoreConditional(nn.Module):
     def forward(self, h: torch.Tensor, ctx: LayerContext) -> tuple[torch.Tensor, Routing]:
         B, L, D = h.shape
         ln = self.ln_q(h)
-        p = torch.sigmoid(F.linear(ln, self.select.weight[:, :D]).squeeze(-1) + ctx.sel_bias)
+        p = torch.sigmoid(torch.matmul(ln, self.select.weight[0, :D]) + ctx.sel_bias)
         p_sel, idx = torch.topk(p, self.k, dim=1)
         at = idx[..., None].expand(B, self.k, D)
         h_sel, ln_sel = torch.gather(h, 1, at), torch.gather(ln, 1, at)

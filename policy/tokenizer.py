@@ -41,10 +41,15 @@ class Tokenizer:
         words = re.findall(r"[a-z0-9]+", text.lower())
         return [BOS, *(self.word_id(w) for w in words)][: self.max_tokens]
 
-    def batch(self, texts: list[str]) -> tuple[torch.Tensor, torch.Tensor]:
-        """Fixed-length ids [B, max_tokens] and a mask of real tokens (static shapes)."""
-        ids = torch.full((len(texts), self.max_tokens), PAD, dtype=torch.long)
-        for b, t in enumerate(texts):
-            row = self.encode(t)
-            ids[b, : len(row)] = torch.tensor(row)
+    def batch(self, texts: list[str], length: int | None = None
+              ) -> tuple[torch.Tensor, torch.Tensor]:
+        """ids [B, T] padded to the longest prompt (or `length`), and a mask of real tokens.
+
+        At batch 1 nothing is padded, so attention needs no mask (the fast path).
+        """
+        rows = [self.encode(t) for t in texts]
+        T = length or max((len(r) for r in rows), default=1)
+        ids = torch.full((len(texts), T), PAD, dtype=torch.long)
+        for b, row in enumerate(rows):
+            ids[b, : len(row)] = torch.tensor(row[:T])
         return ids, ids != PAD

@@ -60,7 +60,7 @@ def _timed(fn) -> float:
     return (time.perf_counter() - t) * 1e3
 
 
-def chunk_latency(rounds: int = 40) -> dict:
+def chunk_latency(rounds: int = 30) -> dict:
     core, dense = policy.load("core_tiny", seed=0), policy.load("dense_tiny", seed=0)
     obs = _obs(core)
     prev = core.infer(obs, seed=0)["actions"]
@@ -72,7 +72,7 @@ def chunk_latency(rounds: int = 40) -> dict:
     runs = {"core": lambda i: core.infer(obs, seed=i),
             "rtc": lambda i: core.infer(obs, seed=i, guide=guide),
             "dense": lambda i: dense.infer(obs, seed=i)}
-    for i in range(5):  # warm-up (allocator, first-call costs)
+    for i in range(3):  # warm-up (allocator, first-call costs)
         for f in runs.values():
             f(i)
     t: dict[str, list[float]] = {k: [] for k in runs}
@@ -130,8 +130,7 @@ def dit_ratios(core_cfg: policy.PolicyConfig, batch: int, cond_len: int | None,
                        for i in core_cfg.core_layers)
         eta = replaced / f_dense
         rho = core_cfg.k_selected / core_cfg.num_action_tokens  # floor(rho L_a) / L_a
-        for _ in range(3):
-            core(*c_args), dense(*d_args)
+        core(*c_args), dense(*d_args)  # warm-up
         tc, td = [], []
         for _ in range(rounds):
             tc.append(_timed(lambda: core(*c_args)))
@@ -144,8 +143,8 @@ def dit_ratios(core_cfg: policy.PolicyConfig, batch: int, cond_len: int | None,
 def run() -> dict:
     torch.set_num_threads(THREADS)
     figures = chunk_latency()
-    small = dit_ratios(policy.load_config("core_tiny"), batch=1, cond_len=None, rounds=200)
-    large = dit_ratios(large_config(), batch=8, cond_len=LARGE_COND, rounds=3)
+    small = dit_ratios(policy.load_config("core_tiny"), batch=1, cond_len=None, rounds=100)
+    large = dit_ratios(large_config(), batch=8, cond_len=LARGE_COND, rounds=2)
     figures.update({"core_over_dense_flops": small["flops"], "paper_bound": small["bound"],
                     "core_over_dense_time": small["time"],
                     "core_over_dense_time_large": large["time"],

@@ -83,7 +83,7 @@ def test_intent_pools_text_tokens_only():
     with torch.no_grad():
         vl = m.backbone(images, ["fold the cloth", "pick the cucumber and place it"])
         g = m.intent(vl)
-        n_img = vl.tokens.shape[1] - cfg.max_text_tokens
+        n_img = len(cfg.cameras) * (cfg.image_size // cfg.patch_size) ** 2
         for b, n_words in ((0, 3), (1, 6)):
             want = vl.tokens[b, n_img : n_img + 1 + n_words].mean(0)  # BOS + words
             torch.testing.assert_close(g[b], want)
