@@ -63,6 +63,12 @@ def train_command(args: argparse.Namespace) -> int:
             "config_file": str(path)}
     run = prepare(cfg, list(args.data), out, args.resume, meta)
     try:
+        if run.place.main:
+            n_params = sum(p.numel() for p in run.model.parameters()) / 1e6
+            eps = sum(d["episodes"] for d in run.meta["data"])
+            print(f"training {run.meta['policy_config']} ({n_params:.2f} M parameters) on "
+                  f"{len(run.train_ids)} frames of {eps} episodes, {run.place.describe()}, "
+                  f"from step {run.start} to {cfg.steps} -> {out}", file=sys.stderr)
         if run.start >= cfg.steps:
             print(f"{out}: already trained to step {run.start} of {cfg.steps}: nothing to do "
                   "(raise --set steps=N to train on)")
