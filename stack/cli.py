@@ -150,6 +150,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(handler=_demos)
 
+    p = sub.add_parser("train", help="train CoRE-VLA (or the dense ablation) on demonstrations")
+    from stack.commands.train import add_arguments as add_train_arguments
+
+    add_train_arguments(p)
+    p.set_defaults(handler=_train)
+
     p = sub.add_parser("drill", help="run the sensor-fault drills: a pass/fail report")
     p.add_argument("names", nargs="*", metavar="NAME", help="drills to run (configs/drills.yaml)")
     p.add_argument("--all", dest="all_", action="store_true", help="run the whole catalog")
@@ -202,6 +208,12 @@ def _demos(args: argparse.Namespace) -> int:
     from stack.commands.demos import demos_command
 
     return demos_command(args)
+
+
+def _train(args: argparse.Namespace) -> int:
+    from stack.commands.train import train_command
+
+    return train_command(args)
 
 
 def _drill(args: argparse.Namespace) -> int:
