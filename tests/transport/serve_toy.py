@@ -1,4 +1,5 @@
-"""Serve the toy policy in a process of its own: `python serve_toy.py ENDPOINT [options]`.
+"""Serve the toy policy (or a policy config) in a process of its own:
+`python serve_toy.py ENDPOINT [options]`.
 
 Prints `ready` once serving; killed by the tests that start it.
 """
@@ -37,9 +38,16 @@ def main() -> None:
     ap.add_argument("--weights-seed", type=int, default=7)
     ap.add_argument("--delay", type=float, default=0.0)
     ap.add_argument("--config", default="default")
+    ap.add_argument("--policy", default="toy", help="toy, or a policy config name (core_tiny)")
     ap.add_argument("--set", dest="overrides", action="append", default=[])
     a = ap.parse_args()
-    policy = SlowPolicy(a.weights_seed, a.delay) if a.delay else ToyPolicy(a.weights_seed)
+    if a.policy != "toy":
+        import policy as policy_pkg
+
+        policy = policy_pkg.load(a.policy, seed=0)
+        a.name = a.policy
+    else:
+        policy = SlowPolicy(a.weights_seed, a.delay) if a.delay else ToyPolicy(a.weights_seed)
     server = serve_policy(policy, a.endpoint, a.name, load_config(a.config, a.overrides))
     print("ready", flush=True)
     threading.Event().wait()
