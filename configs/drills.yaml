@@ -15,9 +15,14 @@ defaults:
   policy: scripted             # the twin's expert: the sensor drills need a moving robot
   seed: 0
   duration_s: 4.0              # simulated seconds per episode
-  set:                         # small camera frames: the monitors read a 56 x 56 subsample
-    - robot.twin.camera.width=64
-    - robot.twin.camera.height=64
+  # Smaller camera frames than the robot's 224 px, but not too small: the twin's depth
+  # noise model (holes, edge dropout) costs more of a small frame. At 64 px healthy depth
+  # reads only "degraded" in pick_vegetables (head 0.67-0.69 valid, wrists 0.21-0.25), so
+  # the z_mod gate never reopens and a wrist dips below its failed bound as the arm moves;
+  # at 128 px it reads 0.84-0.86 and 0.29-0.50 (ok above 0.7 and 0.25).
+  set:
+    - robot.twin.camera.width=128
+    - robot.twin.camera.height=128
 
 drills:
   # -- depth: routing falls back to the RGB path, the robot carries on ------------------
@@ -132,11 +137,21 @@ drills:
     counts: {safe_hold: 1}
 
   policy_slow:
-    about: every request takes 0.1 s longer for 2 s; the running chunk covers it
+    about: every request takes 20 ms longer than planned for 2 s; the running chunk covers it
     policy: core_tiny
-    faults: [policy:slow=0.1@2-4]
+    faults: [policy:slow=0.02@2-4]
     duration_s: 4.5
     forbid: [watchdog, safe_hold]
+
+  policy_too_slow:
+    about: every request takes 0.1 s longer for 1 s, past what is left of the running chunk
+    policy: core_tiny
+    faults: [policy:slow=0.1@2-3]
+    duration_s: 4.2
+    expect:
+      - {kind: watchdog, within_ms: 300}
+      - {kind: safe_hold, after: watchdog, within_ms: 20}
+      - {kind: resume, since: end, within_ms: 1000}
 
   policy_nan:
     about: the policy returns NaN actions for 0.5 s

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 import sys
 import time
@@ -277,22 +278,60 @@ def check(plans: list[DrillPlan]) -> list[int]:
 
 
 def run_drills(plans: list[DrillPlan], out_root: Path | None = None,
-               show_progress: bool = True) -> list[DrillRun]:
+               show_progress: bool = True, workers: int = 1) -> list[DrillRun]:
+    """Run the drills, in catalog order in the result whatever order they finished in."""
     steps = check(plans)
+    workers = max(1, min(workers, len(plans)))
+    outs = [out_root / p.name if out_root is not None else None for p in plans]
+    if workers == 1:
+        return _run_serial(plans, outs, steps, show_progress)
+    return _run_parallel(plans, outs, show_progress, workers)
+
+
+def _run_serial(plans: list[DrillPlan], outs: list[Path | None], steps: list[int],
+                show_progress: bool) -> list[DrillRun]:
     progress = bar(sum(steps), "drills", "step", enabled=show_progress)
     runs: list[DrillRun] = []
     try:
-        for i, (plan, n) in enumerate(zip(plans, steps, strict=True)):
+        for i, (plan, out, n) in enumerate(zip(plans, outs, steps, strict=True)):
             progress.set_description(f"drill {i + 1}/{len(plans)} {plan.name}")
             done = progress.n
-            out = out_root / plan.name if out_root is not None else None
             runs.append(run_drill(plan, out, progress if show_progress else None))
             progress.update(done + n - progress.n)  # an aborted episode fills its share too
-            passed = sum(r.result.passed for r in runs)
-            progress.set_postfix_str(f"passed {passed}/{len(runs)}")
+            progress.set_postfix_str(f"passed {sum(r.result.passed for r in runs)}/{len(runs)}")
     finally:
         progress.close()
     return runs
+
+
+def _worker_init() -> None:
+    import torch
+
+    torch.set_num_threads(1)  # see drill_main
+
+
+def _run_parallel(plans: list[DrillPlan], outs: list[Path | None], show_progress: bool,
+                  workers: int) -> list[DrillRun]:
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    progress = bar(len(plans), f"drills ({workers} workers)", "drill", enabled=show_progress)
+    done: dict[int, DrillRun] = {}
+    # spawn: MuJoCo's GL contexts and torch's threads do not survive a fork.
+    try:
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"),
+                                 initializer=_worker_init) as pool:
+            futures = {pool.submit(run_drill, p, o): i
+                       for i, (p, o) in enumerate(zip(plans, outs, strict=True))}
+            for fut in as_completed(futures):
+                run = done[futures[fut]] = fut.result()
+                progress.update(1)
+                passed = sum(r.result.passed for r in done.values())
+                verdict = "pass" if run.result.passed else "FAIL"
+                progress.set_postfix_str(f"{run.plan.name} {verdict}, passed {passed}/{len(done)}")
+    finally:
+        progress.close()
+    return [done[i] for i in range(len(plans))]
 
 
 # -- reporting ---------------------------------------------------------------------------
@@ -327,9 +366,17 @@ def print_table(runs: list[DrillRun], out_root: Path | None) -> None:
     sys.stdout.flush()
 
 
-def drill_main(names: list[str], all_: bool, json_out: bool,
-               out: str | None = "runs") -> int:
-    """The `stack drill` command; `out`: where recordings and summaries go (None: nowhere)."""
+def drill_main(names: list[str], all_: bool, json_out: bool, out: str | None = "runs",
+               workers: int | None = None) -> int:
+    """The `stack drill` command. `out`: where recordings and summaries go (None: nowhere);
+    `workers`: drills run at once in their own processes (default: one per core)."""
+    import torch
+
+    # Drills run on simulated time (inference latency is simulated), so the policy's wall
+    # speed does not change a result; one thread avoids torch's threads spinning against
+    # the twin for the same cores (measured: 1.4-1.9 s of CPU per core_tiny episode second
+    # with one thread, 8.4 s with two, on 2 busy cores).
+    torch.set_num_threads(1)
     catalog = load_catalog()
     plans = select(catalog, list(names), all_)
     check(plans)
@@ -339,7 +386,7 @@ def drill_main(names: list[str], all_: bool, json_out: bool,
 
         out_root = Path(out) / f"drills_{time.strftime('%Y%m%d-%H%M%S')}"
         check_writable(out_root)
-    runs = run_drills(plans, out_root)
+    runs = run_drills(plans, out_root, workers=workers or os.cpu_count() or 1)
     if json_out:
         print(json.dumps(report(runs)))
         sys.stdout.flush()
