@@ -53,6 +53,8 @@ def prepare(
     overrides: list[str],
     depth: bool,
     realtime: bool,
+    transport: str = "default",
+    publish: bool = False,
 ) -> RunContext:
     cfg = load_run_config(robot, task, overrides)
     choice = policies.choose(policy, cfg.task.default_policy, cfg.task.name)
@@ -62,7 +64,8 @@ def prepare(
     check_backend(cfg.robot, realtime=realtime)  # aloha_real without hardware fails here
     ctx = RunContext(cfg=cfg, choice=choice, faults=parsed, depth=depth, realtime=realtime)
     if choice.kind != "scripted":
-        ctx.policy = policies.load(choice, scripted_factory=None)
+        ctx.policy = policies.load(choice, scripted_factory=None, transport=transport)
+    ctx.extra.update(transport=transport, publish=publish)
     return ctx
 
 
@@ -88,6 +91,7 @@ def run_one(
 
     cfg = ctx.cfg
     robot = make_backend(cfg.robot, cfg.task, seed=seed, source=cfg.sources["task"])
+    closers: list[Any] = []
     try:
         robot.connect()
         plan = FaultPlan(ctx.faults, seed=seed, cameras=cfg.robot.cameras)
@@ -125,6 +129,15 @@ def run_one(
             subscribers.append(Recorder(out_dir / "episode.rrd"))
         if progress_desc:
             subscribers.append(EpisodeProgress(max_steps, progress_desc))
+        if ctx.extra.get("publish"):
+            from stack.transport.session import load_config
+            from stack.transport.streams import open_stream_publisher
+
+            publisher = open_stream_publisher(
+                ctx.cfg.robot_name, load_config(ctx.extra["transport"])
+            )
+            closers.append(publisher.close)
+            subscribers.append(publisher)
         parts = EpisodeParts(
             robot=robot,
             policy=policy,
@@ -145,4 +158,6 @@ def run_one(
     except UserError:
         raise
     finally:
+        for close in closers:
+            close()
         robot.close()

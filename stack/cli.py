@@ -82,6 +82,11 @@ def _add_episode_args(p: argparse.ArgumentParser, *, robot_default: str | None) 
         action="store_true",
         help="pace the loop on the wall clock with the policy on its own worker",
     )
+    p.add_argument(
+        "--transport",
+        default="default",
+        help="zenoh config (configs/transport) for a zenoh: policy and the robot streams",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -92,6 +97,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="run closed-loop episodes and record them")
     _add_episode_args(p, robot_default=None)
     p.add_argument("--no-depth", action="store_true", help="run without depth (z_mod = 0)")
+    p.add_argument(
+        "--publish",
+        action="store_true",
+        help="publish state, cameras, health and commands on zenoh (aloha/{robot}/...)",
+    )
     p.add_argument("--out", default="runs", help="output folder (default: runs/)")
     p.set_defaults(handler=_run)
 
@@ -170,6 +180,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="zenoh endpoint to listen on (default: configs/transport/default.yaml, loopback)",
     )
     p.add_argument("--name", default=None, help="the name it is served under (policy/{name}/)")
+    p.add_argument("--transport", default="default", help="zenoh config (configs/transport)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a transport-config key",
+    )
     p.set_defaults(handler=_serve_policy)
 
     p = sub.add_parser("check-robot", help="compare the robot's URDF with the twin's MJCF")
@@ -227,7 +246,9 @@ def _drill(args: argparse.Namespace) -> int:
 def _serve_policy(args: argparse.Namespace) -> int:
     from stack.transport.server import serve_policy_main
 
-    return serve_policy_main(args.policy, args.listen, name=args.name)
+    return serve_policy_main(
+        args.policy, args.listen, config=args.transport, overrides=args.overrides, name=args.name
+    )
 
 
 def _check_robot(args: argparse.Namespace) -> int:

@@ -73,6 +73,7 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
     end_reason = "time limit"
     score = None
     pending_t: float | None = None  # robot time of the request in flight
+    unavailable = False  # the policy has not answered since its last failure
     try:
         for step in range(parts.max_steps):
             t_step = time.monotonic()
@@ -82,11 +83,10 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
 
             chunk, failure = _poll(inference, step)
             if failure:
-                events.append(SafetyEvent(t, "policy_unavailable", failure))
                 ex.cancel_request()
                 pending_t = None
             if chunk is not None:
-                pending_t = None
+                pending_t, unavailable = None, False
                 events += _offer(chunk, t, ex, safety)
 
             verdict = safety.observe(t, obs, robot.link(), pending_t, ex)
@@ -95,7 +95,7 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
 
             pin = None
             asking = verdict.probe_policy or (not verdict.hold and ex.wants_chunk(step))
-            if asking and not inference.in_flight and not verdict.abort:
+            if asking and not inference.in_flight and not verdict.abort and not failure:
                 pin = _policy_input(obs, parts.prompt, policy, verdict.depth_cams if z_mod else [])
                 guide = ex.begin_request(step, inference.delay_steps())
                 if not getattr(policy, "supports_guidance", False):
@@ -104,7 +104,6 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
                     inference, Request(step, pin, z_mod, call_seed(seed, step), guide)
                 )
                 if failure:
-                    events.append(SafetyEvent(t, "policy_unavailable", failure))
                     ex.cancel_request()
                 else:
                     pending_t = t
@@ -113,6 +112,10 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
                         if chunk is not None:
                             pending_t = None
                             events += _offer(chunk, t, ex, safety)
+
+            if failure and not unavailable:  # once per outage, not every step of it
+                events.append(SafetyEvent(t, "policy_unavailable", failure))
+            unavailable = unavailable or bool(failure)
 
             out = ex.step(step, obs.qpos)
             robot.command(out.q_command)

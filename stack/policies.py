@@ -57,7 +57,7 @@ def choose(spec: str | None, task_default: str, task_name: str) -> PolicyChoice:
 
 
 def load(
-    choice: PolicyChoice, *, scripted_factory: Any, seed: int = 0, remote_timeout_s: float = 2.0
+    choice: PolicyChoice, *, scripted_factory: Any, seed: int = 0, transport: str = "default"
 ) -> Any:
     """Build the policy; `scripted_factory()` gives the twin's expert (only the twin has one)."""
     if choice.kind == "scripted":
@@ -66,8 +66,10 @@ def load(
         return scripted_factory()
     if choice.kind == "remote":
         from stack.transport.client import connect_policy
+        from stack.transport.session import load_config
 
-        return connect_policy(choice.spec, timeout_s=remote_timeout_s)
+        # The deadline is the transport config's request_timeout_s.
+        return connect_policy(choice.spec, cfg=load_config(transport))
     import policy as policy_pkg
 
     try:

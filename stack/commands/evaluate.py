@@ -40,6 +40,8 @@ def eval_command(args: argparse.Namespace) -> int:
         overrides=args.overrides,
         depth=args.depth == "on",
         realtime=args.realtime,
+        transport=args.transport,
+        publish=getattr(args, "publish", False),
     )
     ctx = assemble.prepare(**kwargs)  # validates everything before any work starts
     root = Path(args.out)

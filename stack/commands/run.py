@@ -44,6 +44,8 @@ def run_command(args: argparse.Namespace) -> int:
         overrides=args.overrides,
         depth=not args.no_depth,
         realtime=args.realtime,
+        transport=args.transport,
+        publish=getattr(args, "publish", False),
     )
     root = Path(args.out)
     check_writable(root)
