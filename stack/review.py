@@ -3,7 +3,8 @@
 The layout is the recording's own default blueprint (stack/recorder/blueprint.py). The
 viewer runs as the `rerun` executable that ships with rerun-sdk, with its analytics
 turned off through a private config folder (the user's own Rerun settings are left as
-they are). `--web` serves the web viewer on 127.0.0.1 only, for a headless machine.
+they are). `--web` serves the web viewer on 127.0.0.1 only, for a headless machine, with
+the browser-side analytics turned off too (web_viewer.py).
 """
 
 from __future__ import annotations
@@ -14,13 +15,14 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
-from urllib.parse import quote
 
 import rerun_cli
 
 from stack.errors import UserError
+from stack.recorder.web_viewer import ViewerFront
 
 RRD_MAGIC = b"RRF"  # every .rrd starts with RRF<version>
 HOST = "127.0.0.1"
@@ -38,46 +40,56 @@ def review(path: str, web: bool = False, port: int = 9090) -> int:
             raise UserError("no display to open the viewer on: use `stack review PATH --web` "
                             "and open the printed URL in a browser")
         return subprocess.call([exe, str(rrd)], env=env)
-    proc, url = serve_web(rrd, port, exe=exe, env=env)
-    print(f"serving {rrd} at {url}  (Ctrl-C to stop)", flush=True)
+    proc, front = serve_web(rrd, port, exe=exe, env=env)
+    print(f"serving {rrd} at {front.url}  (Ctrl-C to stop)", flush=True)
     try:
         return proc.wait()
     except KeyboardInterrupt:
         return 0
     finally:
         stop(proc)
+        front.close()
 
 
 def serve_web(
     rrd: Path, port: int, *, exe: str | None = None, env: dict[str, str] | None = None
-) -> tuple[subprocess.Popen, str]:
-    """Start the web viewer for `rrd` on 127.0.0.1:port; returns the process and its URL."""
+) -> tuple[subprocess.Popen, ViewerFront]:
+    """Serve the web viewer for `rrd` on 127.0.0.1:port; returns Rerun's process and the front.
+
+    Rerun's own web-viewer server runs on a private port behind the front
+    (stack/recorder/web_viewer.py), which serves the recording and the page.
+    """
     if not 0 < port < 65536:
         raise UserError(f"--port {port} is not a TCP port: choose one in 1..65535")
-    if not _free(port):
-        raise UserError(f"port {port} on {HOST} is in use: pass another with --port N")
-    grpc = _free_port(avoid=port)
+    try:
+        front = ViewerFront(rrd, port, viewer_port=_free_port(avoid=port))
+    except OSError:
+        raise UserError(f"port {port} on {HOST} is in use: pass another with --port N") from None
     cmd = [
         exe or viewer_executable(), "--serve-web", "--bind", HOST,
-        "--web-viewer-port", str(port), "--port", str(grpc), str(rrd),
+        "--web-viewer-port", str(front.viewer_port), "--port", str(_free_port(avoid=port)),
+        front.recording_url,
     ]
+    log = tempfile.TemporaryFile()  # noqa: SIM115 - lives as long as the viewer process
     proc = subprocess.Popen(
-        cmd, env=env or viewer_env(cmd[0]), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        cmd, env=env or viewer_env(cmd[0]), stdout=subprocess.DEVNULL, stderr=log,
         start_new_session=True,  # Ctrl-C reaches us; we stop the viewer ourselves
     )
+    front.start()
     deadline = time.monotonic() + START_TIMEOUT_S
-    while not (_listening(port) and _listening(grpc)):
+    while not _listening(front.viewer_port):
         if proc.poll() is not None:
-            err = (proc.stderr.read().decode(errors="replace") if proc.stderr else "").strip()
+            front.close()
+            log.seek(0)
+            err = log.read().decode(errors="replace").strip()
             last = err.splitlines()[-1] if err else f"exit status {proc.returncode}"
             raise UserError(f"the Rerun web viewer did not start: {last}")
         if time.monotonic() > deadline:
             stop(proc)
-            raise UserError(f"the Rerun web viewer did not open port {port} within "
-                            f"{START_TIMEOUT_S:.0f} s: try another --port")
+            front.close()
+            raise UserError(f"the Rerun web viewer did not start within {START_TIMEOUT_S:.0f} s")
         time.sleep(0.1)
-    url = f"http://{HOST}:{port}/?url=" + quote(f"rerun+http://{HOST}:{grpc}/proxy", safe="")
-    return proc, url
+    return proc, front
 
 
 def stop(proc: subprocess.Popen) -> None:
@@ -147,15 +159,6 @@ def _listening(port: int) -> bool:
     with socket.socket() as s:
         s.settimeout(0.2)
         return s.connect_ex((HOST, port)) == 0
-
-
-def _free(port: int) -> bool:
-    with socket.socket() as s:
-        try:
-            s.bind((HOST, port))
-        except OSError:
-            return False
-    return True
 
 
 def _free_port(avoid: int) -> int:

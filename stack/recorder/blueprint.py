@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import rerun as rr
 import rerun.blueprint as rrb
 
 from stack.recorder import entities as E
@@ -81,7 +80,7 @@ def build(
             ),
             row_shares=[3, 5, 3],
         ),
-        rrb.TimePanel(timeline=E.SIM_TIME, state="collapsed"),
+        rrb.TimePanel(timeline=E.SIM_TIME, state="collapsed", play_state="following"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.BlueprintPanel(state="collapsed"),
         collapse_panels=False,
@@ -107,14 +106,11 @@ def _joint_tabs(names: list[str]) -> rrb.Tabs:
 
 
 def _joint_view(names: list[str], j: int) -> rrb.TimeSeriesView:
-    visible = [i == j for i in range(len(names))]
+    # Rerun 0.41's web viewer hangs on a blueprint with per-view overrides, so the stages
+    # of one joint come from their own entity (entities.joint) rather than from filtering
+    # the four 14-series in the view.
     return rrb.TimeSeriesView(
         name=names[j],
-        origin=E.JOINTS,
-        contents=[E.joints(s) for s in E.JOINT_STAGES],
-        overrides={
-            E.joints(s): rr.SeriesLines(names=[s] * len(names), visible_series=visible)
-            for s in E.JOINT_STAGES
-        },
+        origin=E.joint(names[j]),
         plot_legend=rrb.PlotLegend(corner="LeftTop"),
     )

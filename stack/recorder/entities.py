@@ -30,6 +30,12 @@ def joints(stage: str) -> str:
     return f"{JOINTS}/{stage}"
 
 
+def joint(name: str) -> str:
+    """One joint's four stages as a 4-series (measured, policy, limited, command): the same
+    values as the stage series, arranged so a plot per joint overlays the stages."""
+    return f"{JOINTS}/by_joint/{name}"
+
+
 # The policy: each new chunk (a tensor [H+1, 14] with its latency) and its routing.
 POLICY = "/policy"
 CHUNK = "/policy/chunk"

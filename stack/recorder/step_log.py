@@ -45,6 +45,7 @@ class StepLogger:
         self.states: dict[str, str] = {}  # entity -> last logged state (log changes only)
         self.routing_styled = False
         self.num_tokens: int | None = None
+        self.joint_names: list[str] = []
 
     # --- once -----------------------------------------------------------------------------
     def start(self, meta: dict[str, Any], provenance: dict[str, Any]) -> None:
@@ -74,10 +75,22 @@ class StepLogger:
                 ),
                 static=True,
             )
+        self.joint_names = names
+        for name in names:
+            s.log(
+                E.joint(name),
+                rr.SeriesLines(
+                    names=list(E.JOINT_STAGES),
+                    colors=[STAGE_COLORS[st] for st in E.JOINT_STAGES],
+                    widths=[2.5 if st == "measured" else 1.5 for st in E.JOINT_STAGES],
+                ),
+                static=True,
+            )
         s.log(E.Z_MOD, rr.SeriesLines(names=["z_mod"], colors=[(200, 80, 200)], widths=[2.0]),
               static=True)
         s.log(E.CHUNK_LATENCY, rr.SeriesPoints(names=["inference latency (ms)"], marker_sizes=3),
               static=True)
+        s.log(E.CLOTH, rr.Points3D.from_fields(radii=0.004, colors=(220, 60, 60)), static=True)
         model = meta.get("model")
         if model is not None:
             self.robot = Robot3D(model)
@@ -91,8 +104,11 @@ class StepLogger:
         s, b, step, t = self.stream, self.buf, int(rec.step), float(rec.t)
         s.set_time(E.STEP, sequence=step)
         s.set_time(E.SIM_TIME, duration=t)
-        for stage in E.JOINT_STAGES:
-            b.add(E.joints(stage), "scalars", step, t, _vec(getattr(rec, f"q_{stage}")))
+        stages = np.stack([_vec(getattr(rec, f"q_{stage}")) for stage in E.JOINT_STAGES])
+        for k, stage in enumerate(E.JOINT_STAGES):
+            b.add(E.joints(stage), "scalars", step, t, stages[k])
+        for i, name in enumerate(self.joint_names[: stages.shape[1]]):
+            b.add(E.joint(name), "scalars", step, t, stages[:, i])
         b.add(E.Z_MOD, "scalars", step, t, np.array([float(rec.z_mod)]))
         self._state(E.Z_MOD, "depth on" if rec.z_mod else "depth off")
         for sensor, h in rec.health.items():

@@ -147,6 +147,7 @@ class RecordingWriter:
                 if kind == "finish":
                     return
                 continue  # stopped: discard what is left
+            written = False
             try:
                 t0, c0 = time.perf_counter(), time.thread_time()
                 if kind == "start":
@@ -154,6 +155,7 @@ class RecordingWriter:
                 elif kind in ("step", "light"):
                     logger.add(item, full=kind == "step")
                     self.counts["written"] += 1
+                    written = True
                     pending += 1
                     if pending >= s.batch_steps:
                         logger.send()
@@ -171,6 +173,8 @@ class RecordingWriter:
                     self.step_wall_s += time.perf_counter() - t0
                     self.step_cpu_s += time.thread_time() - c0
             except Exception as e:  # noqa: BLE001 - any failure stops the recorder, not the robot
+                if kind in ("step", "light") and not written:
+                    self.counts["dropped"] += 1
                 self._fail(_cause(self.path, e))
                 if kind == "finish":
                     return
@@ -193,7 +197,10 @@ class RecordingWriter:
             if self.error is not None:
                 return
             self.error = reason
+            self.counts["dropped"] += sum(k in ("step", "light") for k, _ in self._queue)
+            finish = [item for item in self._queue if item[0] == "finish"]
             self._queue.clear()
+            self._queue.extend(finish)  # close() still waits for the thread to end
             self._full_waiting = 0
         cut = self._close_broken()
         kept = f"; the file holds the first {self.counts['flushed']} steps" if cut >= 0 else ""

@@ -55,6 +55,10 @@ def test_one_row_per_step_for_every_joint_stage(recorded):
     np.testing.assert_allclose(rows, np.stack([r.q_command for r in recs]), atol=1e-12)
     names = rec.column(E.joints("command"), "SeriesLines:names", index=None)
     assert names[0][:2] == ["left_waist", "left_shoulder"] and len(names[0]) == 14
+    # per joint, the four stages side by side (what the layout plots)
+    elbow = np.array(rec.column(E.joint("right_elbow"), "Scalars:scalars"))
+    want = np.stack([[getattr(r, f"q_{s}")[9] for s in E.JOINT_STAGES] for r in recs])
+    np.testing.assert_allclose(elbow, want, atol=1e-12)
 
 
 def test_depth_is_in_metres_and_cleared_when_lost(recorded):
