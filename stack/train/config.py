@@ -34,7 +34,7 @@ class TrainConfig:
     min_lr: float = 1e-6  # the cosine's floor, for every group
     clip: float = 1.0  # max gradient norm; 0 turns clipping off
     betas: tuple[float, float] = (0.9, 0.999)
-    ema: float = 0.0  # EMA decay of the weights (e.g. 0.999); 0 = no EMA
+    ema: float = 0.0  # EMA decay of the weights (e.g. 0.999, reached after a warmup); 0 = off
     action_stream: Literal["action", "target"] = "action"  # what the chunk is read from
     augment_shift: int = 0  # random shift of every camera frame by up to N pixels; 0 = off
     seed: int = 0

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 from torch import nn
 from torch.nn.parallel import DistributedDataParallel
-from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
+from torch.optim.swa_utils import AveragedModel
 
 import policy
 from stack import config as stack_config
@@ -79,6 +79,22 @@ def build_model(cfg: TrainConfig, pcfg: policy.PolicyConfig, data_stats: dict
     except policy.PolicyError as e:
         raise UserError(f"init: {e}") from None
     return model, src.stats()
+
+
+def ema_update(decay: float):
+    """EMA with the usual warmup: decay min(decay, (1 + n) / (10 + n)) after n updates, so
+    a short run's average is not still mostly its random init."""
+
+    def update(avg: list[torch.Tensor], cur: list[torch.Tensor], n: torch.Tensor) -> None:
+        d = min(decay, (1.0 + float(n)) / (10.0 + float(n)))
+        pairs = [(a, c) for a, c in zip(avg, cur, strict=True) if a.is_floating_point()]
+        if pairs:
+            torch._foreach_lerp_([a for a, _ in pairs], [c for _, c in pairs], 1.0 - d)
+        for a, c in zip(avg, cur, strict=True):
+            if not a.is_floating_point():  # index buffers: the present value
+                a.copy_(c)
+
+    return update
 
 
 def noise_generator(seed: int, step: int, rank: int, device: torch.device) -> torch.Generator:
@@ -148,7 +164,7 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool,
     train_ids, val_ids = data.split(cfg.val_episodes)
     model, stats = build_model(cfg, pcfg, data.stats())
     model.to(place.device).train()
-    ema = (AveragedModel(model, multi_avg_fn=get_ema_multi_avg_fn(cfg.ema), use_buffers=True)
+    ema = (AveragedModel(model, multi_avg_fn=ema_update(cfg.ema), use_buffers=True)
            if cfg.ema > 0 else None)
     opt = make_optimizer(model, cfg)
     start = 0

@@ -213,3 +213,22 @@ def test_bad_input_is_one_clear_error(case, match, dataset, tmp_path):
         train_command(args(data, config, tmp_path / "out", *sets))
     assert "\n" not in str(err.value)
     assert not (tmp_path / "out" / "checkpoints").exists()  # nothing half-written
+
+
+def test_ema_warms_up_then_holds_its_decay():
+    from torch.optim.swa_utils import AveragedModel
+
+    from stack.train.trainer import ema_update
+
+    lin = torch.nn.Linear(2, 1, bias=False)
+    ema = AveragedModel(lin, multi_avg_fn=ema_update(0.25), use_buffers=True)
+    seen = []
+    for v in (1.0, 2.0, 3.0, 4.0):
+        with torch.no_grad():
+            lin.weight.fill_(v)
+        ema.update_parameters(lin)
+        seen.append(ema.module.weight[0, 0].item())
+    # a copy, then decay (1+1)/(10+1) = 2/11, then 3/12 = 0.25, then min(0.25, 4/13) = 0.25
+    w2 = 2 / 11 * 1.0 + 9 / 11 * 2.0
+    w3 = 0.25 * w2 + 0.75 * 3.0
+    assert seen == pytest.approx([1.0, w2, w3, 0.25 * w3 + 0.75 * 4.0])
