@@ -15,19 +15,37 @@ from stack.errors import UserError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--data", action="append", required=True, metavar="DIR",
-                   help="a `stack demos` dataset (repeat to train on several)")
-    p.add_argument("--config", required=True,
-                   help="training config (configs/train): core_tiny, dense_tiny, "
-                        "core_from_dense, or a YAML path")
+    p.add_argument(
+        "--data",
+        action="append",
+        required=True,
+        metavar="DIR",
+        help="a `stack demos` dataset (repeat to train on several)",
+    )
+    p.add_argument(
+        "--config",
+        required=True,
+        help="training config (configs/train): core_tiny, dense_tiny, "
+        "core_from_dense, or a YAML path",
+    )
     p.add_argument("--out", required=True, help="output folder: checkpoints, metrics, final/")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a training-config key, e.g. steps=2000 or "
-                        "policy_overrides.p_drop=0.3")
-    p.add_argument("--resume", action="store_true",
-                   help="continue from the latest checkpoint in --out")
-    p.add_argument("--no-progress", dest="progress", action="store_false",
-                   help="no progress bar (metrics still go to OUT/metrics.jsonl)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a training-config key, e.g. steps=2000 or policy_overrides.p_drop=0.3",
+    )
+    p.add_argument(
+        "--resume", action="store_true", help="continue from the latest checkpoint in --out"
+    )
+    p.add_argument(
+        "--no-progress",
+        dest="progress",
+        action="store_false",
+        help="no progress bar (metrics still go to OUT/metrics.jsonl)",
+    )
 
 
 def _command_line(args: argparse.Namespace) -> str:
@@ -59,28 +77,35 @@ def train_command(args: argparse.Namespace) -> int:
             raise UserError(f"--data {d} is not a folder: pass a `stack demos` dataset")
     out = Path(args.out)
     _writable(out)
-    meta = {"trained_by": "stack train", "command": _command_line(args),
-            "config_file": str(path)}
+    meta = {"trained_by": "stack train", "command": _command_line(args), "config_file": str(path)}
     run = prepare(cfg, list(args.data), out, args.resume, meta)
     try:
         if run.place.main:
             n_params = sum(p.numel() for p in run.model.parameters()) / 1e6
             eps = sum(d["episodes"] for d in run.meta["data"])
-            print(f"training {run.meta['policy_config']} ({n_params:.2f} M parameters) on "
-                  f"{len(run.train_ids)} frames of {eps} episodes, {run.place.describe()}, "
-                  f"from step {run.start} to {cfg.steps} -> {out}", file=sys.stderr)
+            print(
+                f"training {run.meta['policy_config']} ({n_params:.2f} M parameters) on "
+                f"{len(run.train_ids)} frames of {eps} episodes, {run.place.describe()}, "
+                f"from step {run.start} to {cfg.steps} -> {out}",
+                file=sys.stderr,
+            )
         if run.start >= cfg.steps:
-            print(f"{out}: already trained to step {run.start} of {cfg.steps}: nothing to do "
-                  "(raise --set steps=N to train on)")
+            print(
+                f"{out}: already trained to step {run.start} of {cfg.steps}: nothing to do "
+                "(raise --set steps=N to train on)"
+            )
         last = train(run, out, progress=args.progress)
         if run.place.main and last:
             util = "; ".join(
                 f"L{layer} " + " ".join(f"{u:.2f}" for u in us)
-                for layer, us in zip(last["core_layers"], last["expert_util"], strict=True))
-            print(f"{out / 'final'}: {run.meta['policy_config']} trained to step {cfg.steps} "
-                  f"(batch {cfg.batch}, {run.place.describe()}) in "
-                  f"{last['elapsed_s'] / 60:.1f} min; last loss {last['loss']:.4f} "
-                  f"(fm {last['fm']:.4f}){'; experts ' + util if util else ''}")
+                for layer, us in zip(last["core_layers"], last["expert_util"], strict=True)
+            )
+            print(
+                f"{out / 'final'}: {run.meta['policy_config']} trained to step {cfg.steps} "
+                f"(batch {cfg.batch}, {run.place.describe()}) in "
+                f"{last['elapsed_s'] / 60:.1f} min; last loss {last['loss']:.4f} "
+                f"(fm {last['fm']:.4f}){'; experts ' + util if util else ''}"
+            )
             sys.stdout.flush()
     finally:
         run.place.close()

@@ -69,10 +69,13 @@ class TrainConfig:
         need(self.threads >= 0, "threads must be >= 0")
         need(self.augment_shift >= 0, "augment_shift must be >= 0 (pixels; 0 = off)")
         need(self.val_episodes >= 0, "val_episodes must be >= 0")
-        need(self.val_every >= 1 and self.val_batches >= 1,
-             "val_every and val_batches must be >= 1")
-        need(self.device == "auto" or self.device == "cpu" or self.device.startswith("cuda"),
-             "device must be auto, cpu, cuda or cuda:N")
+        need(
+            self.val_every >= 1 and self.val_batches >= 1, "val_every and val_batches must be >= 1"
+        )
+        need(
+            self.device == "auto" or self.device == "cpu" or self.device.startswith("cuda"),
+            "device must be auto, cpu, cuda or cuda:N",
+        )
 
 
 def load_train_config(name: str, overrides: list[str] = ()) -> tuple[TrainConfig, Path]:

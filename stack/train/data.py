@@ -49,8 +49,11 @@ def _open_episode(path: Path, info: DatasetInfo, stream: str) -> Episode:
             f"episode {path} is unreadable ({type(e).__name__}): {_fix(path)}"
         ) from None
     F, n, S = len(raw["frame_step"]), len(info.cameras), info.image_size
-    want = {"rgb": ((F, n, S, S, 3), np.uint8), "depth": ((F, n, S, S), np.uint16),
-            "frame_step": ((F,), np.int32)}
+    want = {
+        "rgb": ((F, n, S, S, 3), np.uint8),
+        "depth": ((F, n, S, S), np.uint16),
+        "frame_step": ((F,), np.int32),
+    }
     for key, (shape, dtype) in want.items():
         a = raw[key]
         if a.shape != shape or a.dtype != dtype:
@@ -67,16 +70,32 @@ def _open_episode(path: Path, info: DatasetInfo, stream: str) -> Episode:
     if steps.min() < 0 or steps.max() >= len(actions):
         raise UserError(f"episode {path}: frame steps run past its actions: {_fix(path)}")
     seed = int(raw["meta"].get("seed", -1))
-    return Episode(path, seed, info.prompt, steps, raw["rgb"], raw["depth"],
-                   state.astype(np.float32), actions.astype(np.float32))
+    return Episode(
+        path,
+        seed,
+        info.prompt,
+        steps,
+        raw["rgb"],
+        raw["depth"],
+        state.astype(np.float32),
+        actions.astype(np.float32),
+    )
 
 
 class DemoData:
     """Every frame of one or more datasets; `batch(ids)` gathers a training batch."""
 
-    def __init__(self, roots: list[str | Path], cameras: tuple[str, ...], image_size: int,
-                 horizon: int, state_dim: int, action_dim: int, use_depth: bool,
-                 stream: str = "action") -> None:
+    def __init__(
+        self,
+        roots: list[str | Path],
+        cameras: tuple[str, ...],
+        image_size: int,
+        horizon: int,
+        state_dim: int,
+        action_dim: int,
+        use_depth: bool,
+        stream: str = "action",
+    ) -> None:
         if stream not in ("action", "target"):
             raise UserError(f"action stream '{stream}' is not one of action, target")
         self.cameras, self.horizon, self.use_depth = tuple(cameras), horizon, use_depth
@@ -131,11 +150,12 @@ class DemoData:
     def stats(self) -> dict:
         """Mean and std (floored) of state over frames and actions over every step."""
         out = {}
-        for key, arrays in (("state", [e.state for e in self.episodes]),
-                            ("actions", [e.actions for e in self.episodes])):
+        for key, arrays in (
+            ("state", [e.state for e in self.episodes]),
+            ("actions", [e.actions for e in self.episodes]),
+        ):
             x = np.concatenate(arrays).astype(np.float64)
-            out[key] = {"mean": x.mean(0).tolist(),
-                        "std": np.maximum(x.std(0), STD_FLOOR).tolist()}
+            out[key] = {"mean": x.mean(0).tolist(), "std": np.maximum(x.std(0), STD_FLOOR).tolist()}
         return out
 
     def split(self, n_val: int) -> tuple[np.ndarray, np.ndarray]:
@@ -154,13 +174,23 @@ class DemoData:
         used = set(range(len(self.episodes))) if ids is None else set(self.ep_of[ids].tolist())
         out = []
         for d, info in enumerate(self.infos):
-            seeds = sorted(e.seed for i, (e, k) in enumerate(
-                zip(self.episodes, self.ep_dataset, strict=True)) if k == d and i in used)
-            out.append({"task": info.task, "prompt": info.prompt, "depth_noise": info.depth_noise,
-                        "robot": info.robot, "episodes": len(seeds),
-                        "seed_min": seeds[0] if seeds else None,
-                        "seed_max": seeds[-1] if seeds else None,
-                        "seed_ranges": seed_ranges(seeds)})
+            seeds = sorted(
+                e.seed
+                for i, (e, k) in enumerate(zip(self.episodes, self.ep_dataset, strict=True))
+                if k == d and i in used
+            )
+            out.append(
+                {
+                    "task": info.task,
+                    "prompt": info.prompt,
+                    "depth_noise": info.depth_noise,
+                    "robot": info.robot,
+                    "episodes": len(seeds),
+                    "seed_min": seeds[0] if seeds else None,
+                    "seed_max": seeds[-1] if seeds else None,
+                    "seed_ranges": seed_ranges(seeds),
+                }
+            )
         return out
 
     # ---- samples
@@ -191,13 +221,16 @@ class DemoData:
             state.append(ep.state[f])
             actions.append(self.chunk(ep, f))
             prompts.append(ep.prompt)
-        out = {"images": {c: torch.from_numpy(np.stack(v)) for c, v in rgb.items()},
-               "state": torch.from_numpy(np.stack(state)),
-               "actions": torch.from_numpy(np.stack(actions)),
-               "prompt": prompts}
+        out = {
+            "images": {c: torch.from_numpy(np.stack(v)) for c, v in rgb.items()},
+            "state": torch.from_numpy(np.stack(state)),
+            "actions": torch.from_numpy(np.stack(actions)),
+            "prompt": prompts,
+        }
         if self.use_depth:
-            out["depth"] = {c: torch.from_numpy(np.stack(v).astype(np.float32) * 1e-3)
-                            for c, v in depth.items()}
+            out["depth"] = {
+                c: torch.from_numpy(np.stack(v).astype(np.float32) * 1e-3) for c, v in depth.items()
+            }
             out["depth_valid"] = torch.tensor(valid, dtype=torch.bool)
         return out
 

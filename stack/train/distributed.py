@@ -35,8 +35,10 @@ class Place:
         if self.device.type == "cuda":
             what = torch.cuda.get_device_name(self.device)
         else:
-            what = f"CPU ({platform.machine()}, {os.cpu_count()} cores, " \
-                   f"{torch.get_num_threads()} threads)"
+            what = (
+                f"CPU ({platform.machine()}, {os.cpu_count()} cores, "
+                f"{torch.get_num_threads()} threads)"
+            )
         return f"{self.world} x {what}" if self.world > 1 else what
 
     def barrier(self) -> None:

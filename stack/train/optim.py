@@ -41,9 +41,15 @@ def param_groups(model: nn.Module, cfg: TrainConfig) -> list[dict]:
         for decay in (True, False):
             params = buckets.get((part, decay))
             if params:
-                groups.append({"params": params, "name": f"{part}{'' if decay else '_nodecay'}",
-                               "part": part, "base_lr": base_lr[part],
-                               "weight_decay": cfg.weight_decay if decay else 0.0})
+                groups.append(
+                    {
+                        "params": params,
+                        "name": f"{part}{'' if decay else '_nodecay'}",
+                        "part": part,
+                        "base_lr": base_lr[part],
+                        "weight_decay": cfg.weight_decay if decay else 0.0,
+                    }
+                )
     return groups
 
 

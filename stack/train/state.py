@@ -39,31 +39,47 @@ def step_dirs(out: Path) -> list[Path]:
     d = checkpoints_dir(out)
     if not d.is_dir():
         return []
-    return sorted(p for p in d.glob("step_*") if p.is_dir() and not p.name.endswith(".partial")
-                  and (p / STATE_JSON).is_file())
+    return sorted(
+        p
+        for p in d.glob("step_*")
+        if p.is_dir() and not p.name.endswith(".partial") and (p / STATE_JSON).is_file()
+    )
 
 
 def _opt_tensors(opt: torch.optim.Optimizer) -> tuple[dict[str, torch.Tensor], list[dict]]:
     sd = opt.state_dict()
-    tensors = {f"opt.{i}.{k}": v.detach().cpu().contiguous()
-               for i, st in sd["state"].items() for k, v in st.items()}
+    tensors = {
+        f"opt.{i}.{k}": v.detach().cpu().contiguous()
+        for i, st in sd["state"].items()
+        for k, v in st.items()
+    }
     return tensors, sd["param_groups"]
 
 
-def save(out: Path, step: int, model: torch.nn.Module, ema: torch.nn.Module | None,
-         opt: torch.optim.Optimizer, stats: dict, meta: dict, state: dict[str, Any],
-         keep: int) -> Path:
+def save(
+    out: Path,
+    step: int,
+    model: torch.nn.Module,
+    ema: torch.nn.Module | None,
+    opt: torch.optim.Optimizer,
+    stats: dict,
+    meta: dict,
+    state: dict[str, Any],
+    keep: int,
+) -> Path:
     """Write `checkpoints/step_<step>` (step = the next step to train) and prune old ones."""
     final = checkpoints_dir(out) / f"step_{step:07d}"
     tmp = final.with_name(final.name + ".partial")
     shutil.rmtree(tmp, ignore_errors=True)
     policy.save_checkpoint(ema.module if ema is not None else model, tmp, stats, meta)
     tensors, groups = _opt_tensors(opt)
-    tensors.update({f"model.{k}": v.detach().cpu().contiguous()
-                    for k, v in model.state_dict().items()})
+    tensors.update(
+        {f"model.{k}": v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+    )
     if ema is not None:
-        tensors.update({f"ema.{k}": v.detach().cpu().contiguous()
-                        for k, v in ema.state_dict().items()})
+        tensors.update(
+            {f"ema.{k}": v.detach().cpu().contiguous() for k, v in ema.state_dict().items()}
+        )
     save_file(tensors, str(tmp / STATE_WEIGHTS))
     doc = {"format": FORMAT, "version": VERSION, "step": step, "param_groups": groups, **state}
     (tmp / STATE_JSON).write_text(json.dumps(doc, indent=1))
@@ -91,9 +107,14 @@ def read_state(path: Path) -> tuple[dict[str, Any], dict[str, torch.Tensor]]:
     return doc, tensors
 
 
-def restore(doc: dict[str, Any], tensors: dict[str, torch.Tensor], model: torch.nn.Module,
-            ema: torch.nn.Module | None, opt: torch.optim.Optimizer, device: torch.device
-            ) -> None:
+def restore(
+    doc: dict[str, Any],
+    tensors: dict[str, torch.Tensor],
+    model: torch.nn.Module,
+    ema: torch.nn.Module | None,
+    opt: torch.optim.Optimizer,
+    device: torch.device,
+) -> None:
     def part(prefix: str) -> dict[str, torch.Tensor]:
         n = len(prefix)
         return {k[n:]: v for k, v in tensors.items() if k.startswith(prefix)}

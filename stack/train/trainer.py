@@ -34,8 +34,15 @@ from stack.train.metrics import MetricsLog
 from stack.train.optim import make_optimizer, set_lr
 
 # Keys that may change between a run and its resume (they do not change what is learned).
-RESUMABLE_CHANGES = ("steps", "checkpoint_every", "keep_checkpoints", "log_every", "rerun",
-                     "device", "threads")
+RESUMABLE_CHANGES = (
+    "steps",
+    "checkpoint_every",
+    "keep_checkpoints",
+    "log_every",
+    "rerun",
+    "device",
+    "threads",
+)
 
 
 class LossModule(nn.Module):
@@ -56,8 +63,9 @@ def policy_config(cfg: TrainConfig) -> policy.PolicyConfig:
         raise UserError(str(e)) from None
 
 
-def build_model(cfg: TrainConfig, pcfg: policy.PolicyConfig, data_stats: dict
-                ) -> tuple[policy.CoreVLA, dict]:
+def build_model(
+    cfg: TrainConfig, pcfg: policy.PolicyConfig, data_stats: dict
+) -> tuple[policy.CoreVLA, dict]:
     """-> (model, stats). A random init takes the data's stats; a checkpoint keeps its own."""
     if cfg.init == "random":
         model = policy.build(pcfg, seed=cfg.seed)
@@ -146,26 +154,40 @@ class Run:
     val_ids: np.ndarray  # held-out sample ids (may be empty)
 
 
-def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool,
-            meta: dict) -> Run:
+def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool, meta: dict) -> Run:
     place = setup(cfg.device)
     if cfg.threads and place.device.type == "cpu":
         torch.set_num_threads(cfg.threads)
     if cfg.batch % place.world:
-        raise UserError(f"batch {cfg.batch} does not split over {place.world} processes: "
-                        f"pick a multiple of {place.world}")
+        raise UserError(
+            f"batch {cfg.batch} does not split over {place.world} processes: "
+            f"pick a multiple of {place.world}"
+        )
     have = ckpt.step_dirs(out)
     if have and not resume:
-        raise UserError(f"{out} already holds a training run ({have[-1].name}): pass --resume "
-                        "to continue it, or choose another --out")
+        raise UserError(
+            f"{out} already holds a training run ({have[-1].name}): pass --resume "
+            "to continue it, or choose another --out"
+        )
     pcfg = policy_config(cfg)
-    data = DemoData(data_roots, pcfg.cameras, pcfg.image_size, pcfg.horizon, pcfg.state_dim,
-                    pcfg.action_dim, pcfg.uses_depth, cfg.action_stream)
+    data = DemoData(
+        data_roots,
+        pcfg.cameras,
+        pcfg.image_size,
+        pcfg.horizon,
+        pcfg.state_dim,
+        pcfg.action_dim,
+        pcfg.uses_depth,
+        cfg.action_stream,
+    )
     train_ids, val_ids = data.split(cfg.val_episodes)
     model, stats = build_model(cfg, pcfg, data.stats())
     model.to(place.device).train()
-    ema = (AveragedModel(model, multi_avg_fn=ema_update(cfg.ema), use_buffers=True)
-           if cfg.ema > 0 else None)
+    ema = (
+        AveragedModel(model, multi_avg_fn=ema_update(cfg.ema), use_buffers=True)
+        if cfg.ema > 0
+        else None
+    )
     opt = make_optimizer(model, cfg)
     start = 0
     if have:
@@ -176,21 +198,45 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool,
         meta = {**meta, "elapsed_before_s": doc.get("elapsed_s", 0.0)}
     if len(val_ids):
         meta = {**meta, "validation_data": data.describe(val_ids)}
-    meta = {**meta, "data": data.describe(train_ids), "train_config": stack_config.to_dict(cfg),
-            "policy_config": pcfg.name, "device": place.describe(), "world_size": place.world,
-            "dataset_frames": len(data), "torch": torch.__version__}
+    meta = {
+        **meta,
+        "data": data.describe(train_ids),
+        "train_config": stack_config.to_dict(cfg),
+        "policy_config": pcfg.name,
+        "device": place.describe(),
+        "world_size": place.world,
+        "dataset_frames": len(data),
+        "torch": torch.__version__,
+    }
     return Run(cfg, place, data, model, stats, opt, ema, start, meta, train_ids, val_ids)
 
 
-def _window_row(step: int, sums: dict, n: int, lrs: dict, util: torch.Tensor, place: Place,
-                layers: list[int], rate: float, elapsed: float) -> dict:
-    vals = place.mean(torch.stack([sums[k] for k in ("loss", "fm", "sel", "moe", "grad_norm",
-                                                     "z_mod_rate")]) / n)
+def _window_row(
+    step: int,
+    sums: dict,
+    n: int,
+    lrs: dict,
+    util: torch.Tensor,
+    place: Place,
+    layers: list[int],
+    rate: float,
+    elapsed: float,
+) -> dict:
+    vals = place.mean(
+        torch.stack([sums[k] for k in ("loss", "fm", "sel", "moe", "grad_norm", "z_mod_rate")]) / n
+    )
     util = place.mean(util / n) if util.numel() else util
     keys = ("loss", "fm", "sel", "moe", "grad_norm", "z_mod_rate")
     row: dict[str, Any] = {"step": step, **{k: float(v) for k, v in zip(keys, vals, strict=True)}}
-    row.update({"lr": lrs, "core_layers": layers, "expert_util": util.tolist(),
-                "steps_per_s": rate, "elapsed_s": elapsed})
+    row.update(
+        {
+            "lr": lrs,
+            "core_layers": layers,
+            "expert_util": util.tolist(),
+            "steps_per_s": rate,
+            "elapsed_s": elapsed,
+        }
+    )
     return row
 
 
@@ -229,21 +275,27 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
     order = BatchOrder(len(run.train_ids), cfg.batch, cfg.seed)
     per = cfg.batch // place.world
     log = MetricsLog(out, run.start, cfg.rerun) if place.main else None
-    pbar = bar(cfg.steps, f"train {run.meta['policy_config']}", "step",
-               enabled=progress and place.main)
+    pbar = bar(
+        cfg.steps, f"train {run.meta['policy_config']}", "step", enabled=progress and place.main
+    )
     pbar.update(run.start)
     layers = list(model.cfg.routed_layers)
-    zeros = {k: torch.zeros((), device=place.device)
-             for k in ("loss", "fm", "sel", "moe", "grad_norm", "z_mod_rate")}
+    zeros = {
+        k: torch.zeros((), device=place.device)
+        for k in ("loss", "fm", "sel", "moe", "grad_norm", "z_mod_rate")
+    }
     sums, util, n = dict(zeros), torch.zeros(0), 0
     elapsed0 = float(run.meta.get("elapsed_before_s", 0.0))
     t_start = t_win = time.perf_counter()
     row: dict = {}
     params = [p for p in model.parameters() if p.requires_grad]
     for step in range(run.start, cfg.steps):
-        ids = run.train_ids[order.at(step)[place.rank * per:(place.rank + 1) * per]]
-        batch = random_shift(run.data.batch(ids), cfg.augment_shift,
-                             np.random.default_rng([cfg.seed, step, place.rank, 1]))
+        ids = run.train_ids[order.at(step)[place.rank * per : (place.rank + 1) * per]]
+        batch = random_shift(
+            run.data.batch(ids),
+            cfg.augment_shift,
+            np.random.default_rng([cfg.seed, step, place.rank, 1]),
+        )
         batch = _to(batch, place.device)
         lrs = set_lr(opt, step, cfg)
         loss, info = loss_fn(batch, noise_generator(cfg.seed, step, place.rank, place.device))
@@ -259,8 +311,14 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
         opt.step()
         if ema is not None:
             ema.update_parameters(model)
-        for k, v in (("loss", loss), ("fm", info["fm"]), ("sel", info["sel"]),
-                     ("moe", info["moe"]), ("grad_norm", norm), ("z_mod_rate", info["z_mod_rate"])):
+        for k, v in (
+            ("loss", loss),
+            ("fm", info["fm"]),
+            ("sel", info["sel"]),
+            ("moe", info["moe"]),
+            ("grad_norm", norm),
+            ("z_mod_rate", info["z_mod_rate"]),
+        ):
             sums[k] = sums[k] + v.detach().float()
         u = info["expert_util"].detach().float()
         util = util.to(u.device) + u if util.numel() else u.clone()
@@ -269,14 +327,17 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
         val_now = len(run.val_ids) > 0 and (done % cfg.val_every == 0 or done == cfg.steps)
         if done % cfg.log_every == 0 or done == cfg.steps or val_now:
             now = time.perf_counter()
-            row = _window_row(done, sums, n, lrs, util, place, layers, n / (now - t_win),
-                              elapsed0 + now - t_start)
+            row = _window_row(
+                done, sums, n, lrs, util, place, layers, n / (now - t_win), elapsed0 + now - t_start
+            )
             if val_now and place.main:
                 row.update(validate(run))
             if log is not None:
                 log.log(row)
-            pbar.set_postfix_str(f"loss {row['loss']:.4f} fm {row['fm']:.4f} "
-                                 f"sel {row['sel']:.4f} moe {row['moe']:.3f}")
+            pbar.set_postfix_str(
+                f"loss {row['loss']:.4f} fm {row['fm']:.4f} "
+                f"sel {row['sel']:.4f} moe {row['moe']:.3f}"
+            )
             sums, util, n, t_win = dict(zeros), torch.zeros(0), 0, time.perf_counter()
         pbar.update(1)
         if done % cfg.checkpoint_every == 0 or done == cfg.steps:
@@ -292,11 +353,16 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
 def _checkpoint(run: Run, out: Path, step: int, elapsed: float) -> None:
     if run.place.main:
         meta = {**run.meta, "step": step, "elapsed_s": elapsed, "ema": run.cfg.ema > 0}
-        state = {"train_config": meta["train_config"], "data": meta["data"],
-                 "elapsed_s": elapsed, "seed": run.cfg.seed,
-                 "rng": "stateless: BatchOrder(seed) and noise_generator(seed, step, rank)"}
-        ckpt.save(out, step, run.model, run.ema, run.opt, run.stats, meta, state,
-                  run.cfg.keep_checkpoints)
+        state = {
+            "train_config": meta["train_config"],
+            "data": meta["data"],
+            "elapsed_s": elapsed,
+            "seed": run.cfg.seed,
+            "rng": "stateless: BatchOrder(seed) and noise_generator(seed, step, rank)",
+        }
+        ckpt.save(
+            out, step, run.model, run.ema, run.opt, run.stats, meta, state, run.cfg.keep_checkpoints
+        )
     run.place.barrier()
 
 

@@ -27,9 +27,22 @@ STRIDE = 2
 HOME = np.array((0.0, -0.96, 1.16, 0.0, -0.3, 0.0, 0.5) * 2)
 
 # A small model of the shipped config's shape (seconds per step, not minutes).
-SMALL = {"image_size": SIZE, "patch_size": 16, "depth_patch": 16, "vl_dim": 32, "vl_layers": 1,
-         "vl_heads": 2, "dit_dim": 32, "dit_heads": 2, "ffn_hidden": 64, "dit_layers": 3,
-         "core_layers": [0, 2], "num_queries": 3, "horizon": 6, "max_text_tokens": 8}
+SMALL = {
+    "image_size": SIZE,
+    "patch_size": 16,
+    "depth_patch": 16,
+    "vl_dim": 32,
+    "vl_layers": 1,
+    "vl_heads": 2,
+    "dit_dim": 32,
+    "dit_heads": 2,
+    "ffn_hidden": 64,
+    "dit_layers": 3,
+    "core_layers": [0, 2],
+    "num_queries": 3,
+    "horizon": 6,
+    "max_text_tokens": 8,
+}
 
 
 def joints(seed: int, step: int) -> np.ndarray:
@@ -42,16 +55,17 @@ def joints(seed: int, step: int) -> np.ndarray:
 def frame(q: np.ndarray, cam: int) -> tuple[np.ndarray, np.ndarray]:
     rgb = np.full((SIZE, SIZE, 3), 40, np.uint8)
     x = int((q[cam] - HOME[cam] + 0.25) / 0.5 * (SIZE - 8))
-    rgb[10:18, max(0, x):max(0, x) + 8] = (230, 200, 60)
+    rgb[10:18, max(0, x) : max(0, x) + 8] = (230, 200, 60)
     depth = np.full((SIZE, SIZE), 0.8, np.float32)
-    depth[10:18, max(0, x):max(0, x) + 8] = 0.6
+    depth[10:18, max(0, x) : max(0, x) + 8] = 0.6
     depth[0, 0] = np.nan  # a hole, as cameras have
     return rgb, depth
 
 
 def write_dataset(root: Path, seeds: range, prompt: str = "fold the cloth") -> Path:
-    info = DatasetInfo(FORMAT, VERSION, "fold", prompt, CAMERAS, SIZE, 50.0, "pseudo",
-                       "aloha_twin", STRIDE)
+    info = DatasetInfo(
+        FORMAT, VERSION, "fold", prompt, CAMERAS, SIZE, 50.0, "pseudo", "aloha_twin", STRIDE
+    )
     root.mkdir(parents=True, exist_ok=True)
     info.write(root)
     for seed in seeds:
@@ -70,10 +84,23 @@ def write_dataset(root: Path, seeds: range, prompt: str = "fold the cloth") -> P
 
 
 def write_config(path: Path, **over) -> Path:
-    cfg = {"policy": "core_tiny", "policy_overrides": dict(SMALL), "steps": 6, "batch": 4,
-           "lr_action": 1e-3, "lr_backbone": 1e-3, "lr_base": 1e-3, "warmup_steps": 2,
-           "min_lr": 1e-5, "ema": 0.0, "seed": 0, "device": "cpu", "threads": 1,
-           "checkpoint_every": 3, "log_every": 1}
+    cfg = {
+        "policy": "core_tiny",
+        "policy_overrides": dict(SMALL),
+        "steps": 6,
+        "batch": 4,
+        "lr_action": 1e-3,
+        "lr_backbone": 1e-3,
+        "lr_base": 1e-3,
+        "warmup_steps": 2,
+        "min_lr": 1e-5,
+        "ema": 0.0,
+        "seed": 0,
+        "device": "cpu",
+        "threads": 1,
+        "checkpoint_every": 3,
+        "log_every": 1,
+    }
     overrides = over.pop("policy_overrides", {})
     cfg.update(over)
     cfg["policy_overrides"].update(overrides)

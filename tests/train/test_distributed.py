@@ -16,9 +16,22 @@ REPO = Path(__file__).resolve().parents[2]
 
 def test_two_processes_train_one_model(dataset, tmp_path):
     cfg = write_config(tmp_path / "train.yaml", steps=2, checkpoint_every=2)
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node",
-           "2", str(REPO / "tests/train/ddp_child.py"), "--data", str(dataset), "--config",
-           str(cfg), "--out", str(tmp_path / "out"), "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--standalone",
+        "--nproc_per_node",
+        "2",
+        str(REPO / "tests/train/ddp_child.py"),
+        "--data",
+        str(dataset),
+        "--config",
+        str(cfg),
+        "--out",
+        str(tmp_path / "out"),
+        "--no-progress",
+    ]
     env = {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1"}
     r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]

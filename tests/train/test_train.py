@@ -57,8 +57,9 @@ def test_run_layout_metrics_and_metadata(baseline, dataset):
     assert meta["data"][0]["seed_ranges"] == [[100, 103]] and meta["step"] == 6
     assert meta["train_config"]["policy_overrides"]["dit_dim"] == SMALL["dit_dim"]
     data = DemoData([dataset], p.cameras, p.image_size, p.horizon, 14, 14, True)
-    np.testing.assert_allclose(p.model.stats()["actions"]["mean"],
-                               data.stats()["actions"]["mean"], rtol=1e-6)
+    np.testing.assert_allclose(
+        p.model.stats()["actions"]["mean"], data.stats()["actions"]["mean"], rtol=1e-6
+    )
 
 
 def test_same_seed_same_run(baseline, dataset, tmp_path):
@@ -98,10 +99,20 @@ def test_resume_continues_exactly(baseline, dataset, tmp_path, monkeypatch):
 
 
 def test_training_reduces_the_loss(dataset, tmp_path):
-    cfg = write_config(tmp_path / "train.yaml", steps=40, batch=8, checkpoint_every=40,
-                       log_every=10, lr_action=3e-3, lr_backbone=3e-3, lr_base=3e-3,
-                       val_episodes=1, val_every=20, val_batches=2,
-                       policy_overrides={"p_drop": 0.0})
+    cfg = write_config(
+        tmp_path / "train.yaml",
+        steps=40,
+        batch=8,
+        checkpoint_every=40,
+        log_every=10,
+        lr_action=3e-3,
+        lr_backbone=3e-3,
+        lr_base=3e-3,
+        val_episodes=1,
+        val_every=20,
+        val_batches=2,
+        policy_overrides={"p_drop": 0.0},
+    )
     assert train_command(args(dataset, cfg, tmp_path / "out")) == 0
     got = read_metrics(tmp_path / "out")
     assert [r["step"] for r in got if "val_fm" in r] == [20, 40]
@@ -118,21 +129,31 @@ def test_training_reduces_the_loss(dataset, tmp_path):
 
     def fm(model):  # the same noise and flow times for both models
         with torch.no_grad():
-            return np.mean([float(model.loss(batch, torch.Generator().manual_seed(s))[1]["fm"])
-                            for s in range(3)])
+            return np.mean(
+                [
+                    float(model.loss(batch, torch.Generator().manual_seed(s))[1]["fm"])
+                    for s in range(3)
+                ]
+            )
 
     before, after = fm(fresh), fm(trained)
     assert after < 0.6 * before, (before, after)
 
 
 def test_the_paper_recipe_dense_then_core_with_ema(dataset, tmp_path):
-    dense_cfg = write_config(tmp_path / "dense.yaml", policy="dense_tiny", steps=2,
-                             checkpoint_every=2)
+    dense_cfg = write_config(
+        tmp_path / "dense.yaml", policy="dense_tiny", steps=2, checkpoint_every=2
+    )
     assert train_command(args(dataset, dense_cfg, tmp_path / "dense")) == 0
     dense = policy.load(tmp_path / "dense" / "final")
     assert dense.config.dense and not dense.uses_depth
-    core_cfg = write_config(tmp_path / "core.yaml", init=str(tmp_path / "dense" / "final"),
-                            steps=2, checkpoint_every=2, ema=0.5)
+    core_cfg = write_config(
+        tmp_path / "core.yaml",
+        init=str(tmp_path / "dense" / "final"),
+        steps=2,
+        checkpoint_every=2,
+        ema=0.5,
+    )
     assert train_command(args(dataset, core_cfg, tmp_path / "core")) == 0
     core = policy.load(tmp_path / "core" / "final")
     assert not core.config.dense and core.uses_depth
@@ -143,16 +164,19 @@ def test_the_paper_recipe_dense_then_core_with_ema(dataset, tmp_path):
     w_core, w_dense = core.model.state_dict()[key], dense.model.state_dict()[key]
     assert (w_core - w_dense).abs().max() < (w_core - fresh).abs().max()
     # EMA on: the shipped weights are the average, the raw weights sit in the trainer state
-    raw = load_file(str(tmp_path / "core" / "checkpoints" / "step_0000002" /
-                        "trainer.safetensors"))
+    raw = load_file(str(tmp_path / "core" / "checkpoints" / "step_0000002" / "trainer.safetensors"))
     assert not torch.equal(raw[f"model.{key}"], w_core)
-    obs = {"images": {c: np.zeros((32, 32, 3), np.uint8) for c in core.cameras},
-           "depth": {c: np.full((32, 32), 0.7, np.float32) for c in core.cameras},
-           "state": np.zeros(14, np.float32), "prompt": "fold the cloth"}
+    obs = {
+        "images": {c: np.zeros((32, 32, 3), np.uint8) for c in core.cameras},
+        "depth": {c: np.full((32, 32), 0.7, np.float32) for c in core.cameras},
+        "state": np.zeros(14, np.float32),
+        "prompt": "fold the cloth",
+    }
     assert np.isfinite(core.infer(obs, z_mod=1)["actions"]).all()
     with pytest.raises(UserError, match="cannot start"):
-        bad = write_config(tmp_path / "bad.yaml", policy="dense_tiny",
-                           init=str(tmp_path / "core" / "final"))
+        bad = write_config(
+            tmp_path / "bad.yaml", policy="dense_tiny", init=str(tmp_path / "core" / "final")
+        )
         train_command(args(dataset, bad, tmp_path / "bad"))
 
 
@@ -162,20 +186,23 @@ def _broken_copy(dataset, tmp_path):
     return broken
 
 
-@pytest.mark.parametrize("case, match", [
-    ("no_folder", "is not a folder"),
-    ("not_dataset", "is not a demo dataset"),
-    ("wrong_version", "regenerate the dataset"),
-    ("no_episodes", "holds no complete episode"),
-    ("corrupt_episode", "is unreadable"),
-    ("cameras", "missing cam_top"),
-    ("image_size", "regenerate with `stack demos --image-size 64`"),
-    ("config_key", "unknown key 'bogus'"),
-    ("policy_key", "unknown key 'bogus'"),
-    ("bad_value", "steps must be >= 1"),
-    ("all_held_out", "leaves no episode to train on"),
-    ("unknown_config", "unknown train 'nope'"),
-])
+@pytest.mark.parametrize(
+    "case, match",
+    [
+        ("no_folder", "is not a folder"),
+        ("not_dataset", "is not a demo dataset"),
+        ("wrong_version", "regenerate the dataset"),
+        ("no_episodes", "holds no complete episode"),
+        ("corrupt_episode", "is unreadable"),
+        ("cameras", "missing cam_top"),
+        ("image_size", "regenerate with `stack demos --image-size 64`"),
+        ("config_key", "unknown key 'bogus'"),
+        ("policy_key", "unknown key 'bogus'"),
+        ("bad_value", "steps must be >= 1"),
+        ("all_held_out", "leaves no episode to train on"),
+        ("unknown_config", "unknown train 'nope'"),
+    ],
+)
 def test_bad_input_is_one_clear_error(case, match, dataset, tmp_path):
     data, sets = dataset, []
     config = write_config(tmp_path / "train.yaml")
