@@ -74,6 +74,11 @@ def test_bad_overrides(tmp_path, override, message):
         config.load(Outer, _write(tmp_path, "name: x\n"), [override])
 
 
+def test_scientific_notation_override_is_a_number(tmp_path):
+    cfg = config.load(Outer, _write(tmp_path, "name: x\n"), ["inner.gain=1e-3"])
+    assert cfg.inner.gain == 1e-3
+
+
 def test_missing_file(tmp_path):
     with pytest.raises(UserError, match="does not exist"):
         config.load(Outer, tmp_path / "nope.yaml")

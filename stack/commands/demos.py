@@ -24,9 +24,10 @@ from stack.progress import bar
 
 
 def demo_episode(
-    root: str, size: int, keep_failed: bool, ctx: assemble.RunContext, seed: int
+    root: str, size: int, stride: int, keep_failed: bool, ctx: assemble.RunContext, seed: int
 ) -> dict[str, Any]:
-    writer = DemoWriter(Path(root), seed, list(ctx.cfg.robot.cameras), size, keep_failed)
+    cams = list(ctx.cfg.robot.cameras)
+    writer = DemoWriter(Path(root), seed, cams, size, stride=stride, keep_failed=keep_failed)
     summary = assemble.run_one(
         ctx, seed, None, record=False, progress_desc=None, subscribers=[writer]
     )
