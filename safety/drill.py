@@ -65,7 +65,7 @@ def _key(r: Reaction) -> str:
 
 
 def _window(r: Reaction) -> str:
-    ref = r.after or (f"{r.since_t:g} s" if r.since_t is not None else "the fault")
+    ref = r.after or (f"t = {r.since_t:g} s" if r.since_t is not None else "the fault")
     span = (f"{r.not_before_s * 1000:.0f}-{r.within_s * 1000:.0f} ms" if r.not_before_s
             else f"{r.within_s * 1000:.0f} ms")
     return f"{r.kind} within {span} of {ref}" if r.not_before_s or r.after or \
