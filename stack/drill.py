@@ -370,6 +370,8 @@ def drill_main(names: list[str], all_: bool, json_out: bool, out: str | None = "
                workers: int | None = None) -> int:
     """The `stack drill` command. `out`: where recordings and summaries go (None: nowhere);
     `workers`: drills run at once in their own processes (default: one per core)."""
+    plans = select(load_catalog(), list(names), all_)
+    check(plans)
     import torch
 
     # Drills run on simulated time (inference latency is simulated), so the policy's wall
@@ -377,9 +379,6 @@ def drill_main(names: list[str], all_: bool, json_out: bool, out: str | None = "
     # the twin for the same cores (measured: 1.4-1.9 s of CPU per core_tiny episode second
     # with one thread, 8.4 s with two, on 2 busy cores).
     torch.set_num_threads(1)
-    catalog = load_catalog()
-    plans = select(catalog, list(names), all_)
-    check(plans)
     out_root = None
     if out is not None:
         from stack.commands.run import check_writable
