@@ -170,6 +170,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("names", nargs="*", metavar="NAME", help="drills to run (configs/drills.yaml)")
     p.add_argument("--all", dest="all_", action="store_true", help="run the whole catalog")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--out", default="runs", help="where drill recordings go (default: runs/)")
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=None,
+        help="drills in parallel over processes (default: number of cores)",
+    )
     p.set_defaults(handler=_drill)
 
     p = sub.add_parser("serve-policy", help="serve a policy to robots over zenoh")
@@ -240,7 +247,7 @@ def _drill(args: argparse.Namespace) -> int:
 
     if not args.names and not args.all_:
         raise UserError("name the drills to run or pass --all (see `stack drill --help`)")
-    return drill_main(args.names, args.all_, args.json)
+    return drill_main(args.names, args.all_, args.json, out=args.out, workers=args.workers)
 
 
 def _serve_policy(args: argparse.Namespace) -> int:

@@ -82,8 +82,9 @@ class Supervision:
         return c.ok, [_event(e) for e in c.events]
 
     def chunk_started(self) -> None:
-        """A chunk was handed to the executor: from now on the watchdog watches it."""
-        self._running = True
+        """A chunk was handed to the executor: from now on the watchdog watches it. What
+        the previous chunk had left no longer counts (this step runs the new one)."""
+        self._running, self._steps_left = True, None
 
     def executed(self, exec_step: Any) -> None:
         """What is left of the running chunk from the next step on, for its watchdog."""
