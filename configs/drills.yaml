@@ -137,9 +137,9 @@ drills:
     counts: {safe_hold: 1}
 
   policy_slow:
-    about: every request takes 20 ms longer than planned for 2 s; the running chunk covers it
+    about: every request takes 40 ms longer than planned for 2 s; the new chunk lands as the running one runs out, which is no stall
     policy: core_tiny
-    faults: [policy:slow=0.02@2-4]
+    faults: [policy:slow=0.04@2-4]
     duration_s: 4.5
     forbid: [watchdog, safe_hold]
 
