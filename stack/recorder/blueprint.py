@@ -109,8 +109,10 @@ def _joint_view(names: list[str], j: int) -> rrb.TimeSeriesView:
     # Rerun 0.41's web viewer hangs on a blueprint with per-view overrides, so the stages
     # of one joint come from their own entity (entities.joint) rather than from filtering
     # the four 14-series in the view.
+    # The stage colours are the same in every plot: one legend per arm is enough.
+    first = j in (0, len(names) // 2)
     return rrb.TimeSeriesView(
         name=names[j],
         origin=E.joint(names[j]),
-        plot_legend=rrb.PlotLegend(corner="LeftTop"),
+        plot_legend=rrb.PlotLegend(corner="LeftTop", visible=first),
     )

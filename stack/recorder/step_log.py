@@ -97,6 +97,11 @@ class StepLogger:
             self.robot.log_static(s)
             self.buf.custom("poses", self.robot.send_poses)
         self.num_tokens = meta.get("num_action_tokens")
+        s.set_time(E.STEP, sequence=0)
+        s.set_time(E.SIM_TIME, duration=0.0)
+        s.log(E.SAFETY_EVENTS, rr.TextLog(
+            f"episode start: {meta.get('task')} with {meta.get('policy')}, seed {meta.get('seed')}",
+            level="INFO"))
 
     # --- each step ------------------------------------------------------------------------
     def add(self, rec: StepRecord, *, full: bool = True) -> None:
@@ -139,6 +144,11 @@ class StepLogger:
 
     def finish(self, summary: dict[str, Any]) -> None:
         self.buf.send()
+        if summary:
+            end = summary.get("end_reason", "done")
+            self.stream.log(E.SAFETY_EVENTS, rr.TextLog(
+                f"episode end: {end}, score {summary.get('score')}, "
+                f"success {summary.get('success')}", level="INFO"))
         self.stream.log(E.META_SUMMARY, rr.TextDocument(_markdown_json("Summary", summary),
                                                         media_type="text/markdown"), static=True)
 

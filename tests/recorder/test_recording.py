@@ -100,9 +100,11 @@ def test_chunks_routing_health_and_events(recorded):
     assert health[DROP_AT - 1] == [1.0] and health[DROP_AT] == [0.0]
     states = rec.column(E.health(f"{episode.CAMERAS[0]}/depth"), "StateChange:state")
     assert states == [["ok"], ["failed"]]
-    events = rec.column(E.SAFETY_EVENTS, "TextLog:text")
-    assert events == [["z_mod_off: depth cam_high: no frame"]]
-    assert rec.steps(E.SAFETY_EVENTS, "TextLog:text") == [DROP_AT]
+    events = [e[0] for e in rec.column(E.SAFETY_EVENTS, "TextLog:text")]
+    assert events[0].startswith("episode start: fold with core_tiny, seed 0")
+    assert events[1] == "z_mod_off: depth cam_high: no frame"
+    assert events[2].startswith("episode end:") and len(events) == 3
+    assert rec.steps(E.SAFETY_EVENTS, "TextLog:text")[:2] == [0, DROP_AT]
 
 
 def test_layout_and_metadata_are_in_the_file(recorded):
