@@ -12,6 +12,7 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 
+from stack.commands.common import add_overrides
 from stack.errors import UserError
 
 EXIT_BAD_INPUT = 2
@@ -69,14 +70,7 @@ def _add_episode_args(p: argparse.ArgumentParser, *, robot_default: str | None) 
         metavar="SPEC",
         help="inject a fault, e.g. depth:cam_high:drop@2.0 (repeatable; DESIGN.md s.7)",
     )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a config key by its dotted path, e.g. executor.strategy=rtc",
-    )
+    add_overrides(p, "a config key (robot., task., executor., safety.)")
     p.add_argument(
         "--realtime",
         action="store_true",
@@ -150,14 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="keep camera frames every N control steps (actions at every step)",
     )
     p.add_argument("--keep-failed", action="store_true", help="also keep failed episodes")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a config key by its dotted path",
-    )
+    add_overrides(p)
     p.set_defaults(handler=_demos)
 
     p = sub.add_parser("train", help="train CoRE-VLA (or the dense ablation) on demonstrations")
@@ -188,14 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--name", default=None, help="the name it is served under (policy/{name}/)")
     p.add_argument("--transport", default="default", help="zenoh config (configs/transport)")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a transport-config key",
-    )
+    add_overrides(p, "a transport-config key")
     p.set_defaults(handler=_serve_policy)
 
     p = sub.add_parser("check-robot", help="compare the robot's URDF with the twin's MJCF")

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from stack import assemble
-from stack.commands.run import check_writable
+from stack.commands.common import check_writable
 from stack.dataset import FORMAT, VERSION, DatasetInfo, DemoWriter, complete_episodes, episode_dir
 from stack.errors import UserError
 from stack.parallel import run_seeds

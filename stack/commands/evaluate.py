@@ -15,7 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from stack import assemble
-from stack.commands.run import check_writable, episode_dir
+from stack.commands.common import check_writable
+from stack.commands.run import episode_dir
 from stack.parallel import run_seeds
 from stack.progress import bar
 from stack.stats import mean_interval, wilson_interval

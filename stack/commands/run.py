@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from stack import assemble
-from stack.errors import UserError
+from stack.commands.common import check_writable
 from stack.summary import write_json_atomic
 
 
@@ -21,18 +21,6 @@ def episode_dir(root: Path, task: str, seed: int) -> Path:
         n += 1
         path = base.with_name(f"{base.name}_{n}")
     return path
-
-
-def check_writable(root: Path) -> None:
-    try:
-        root.mkdir(parents=True, exist_ok=True)
-        probe = root / ".write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as e:
-        raise UserError(
-            f"cannot write to output folder {root}: {e.strerror}; pick another --out"
-        ) from None
 
 
 def run_command(args: argparse.Namespace) -> int:

@@ -11,6 +11,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from stack.commands.common import add_overrides, check_writable
 from stack.errors import UserError
 
 
@@ -29,14 +30,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "core_from_dense, or a YAML path",
     )
     p.add_argument("--out", required=True, help="output folder: checkpoints, metrics, final/")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a training-config key, e.g. steps=2000 or policy_overrides.p_drop=0.3",
-    )
+    add_overrides(p, "a training-config key (e.g. steps=2000, policy_overrides.p_drop=0.3)")
     p.add_argument(
         "--resume", action="store_true", help="continue from the latest checkpoint in --out"
     )
@@ -58,16 +52,6 @@ def _command_line(args: argparse.Namespace) -> str:
     return shlex.join(parts)
 
 
-def _writable(out: Path) -> None:
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as e:
-        raise UserError(f"cannot write to {out}: {e.strerror}; pick another --out") from None
-
-
 def train_command(args: argparse.Namespace) -> int:
     from stack.train import load_train_config, prepare, train
 
@@ -76,7 +60,7 @@ def train_command(args: argparse.Namespace) -> int:
         if not Path(d).is_dir():
             raise UserError(f"--data {d} is not a folder: pass a `stack demos` dataset")
     out = Path(args.out)
-    _writable(out)
+    check_writable(out)
     meta = {"trained_by": "stack train", "command": _command_line(args), "config_file": str(path)}
     run = prepare(cfg, list(args.data), out, args.resume, meta)
     try:
