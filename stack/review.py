@@ -41,6 +41,9 @@ def review(path: str, web: bool = False, port: int = 9090) -> int:
                             "and open the printed URL in a browser")
         return subprocess.call([exe, str(rrd)], env=env)
     proc, front = serve_web(rrd, port, exe=exe, env=env)
+    # The viewer runs in its own session: a SIGTERM or hang-up must still stop it.
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _exit_on_signal)
     print(f"serving {rrd} at {front.url}  (Ctrl-C to stop)", flush=True)
     try:
         return proc.wait()
@@ -49,6 +52,10 @@ def review(path: str, web: bool = False, port: int = 9090) -> int:
     finally:
         stop(proc)
         front.close()
+
+
+def _exit_on_signal(signum: int, frame: object) -> None:
+    raise SystemExit(128 + signum)
 
 
 def serve_web(
