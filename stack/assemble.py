@@ -108,6 +108,7 @@ def run_one(
         executor = Executor(cfg.executor, desc, robot.kinematics_model(), control_dt=dt)
         max_steps = round(cfg.task.episode_s / dt)
         subscribers = list(subscribers)
+        recorder = None
         meta = {
             "robot": ctx.cfg.robot_name,
             "task": cfg.task.name,
@@ -120,13 +121,15 @@ def run_one(
             "cameras": list(desc.cameras),
             "model": robot.kinematics_model(),
             "faults": list(ctx.faults),
+            "num_action_tokens": getattr(policy, "num_action_tokens", None),
         }
         if record and out_dir is not None:
             from stack.recorder import Recorder
 
             out_dir.mkdir(parents=True, exist_ok=True)
             meta["recording"] = str(out_dir / "episode.rrd")
-            subscribers.append(Recorder(out_dir / "episode.rrd"))
+            recorder = Recorder(out_dir / "episode.rrd")
+            subscribers.append(recorder)
         if progress_desc:
             subscribers.append(EpisodeProgress(max_steps, progress_desc))
         if ctx.extra.get("publish"):
@@ -154,7 +157,10 @@ def run_one(
             subscribers=subscribers,
             meta=meta,
         )
-        return run_episode(parts, seed)
+        summary = run_episode(parts, seed)
+        if recorder is not None:
+            summary["recorder"] = recorder.status  # written, dropped, error: was it all kept?
+        return summary
     except UserError:
         raise
     finally:

@@ -381,7 +381,7 @@ def drill_main(names: list[str], all_: bool, json_out: bool, out: str | None = "
     torch.set_num_threads(1)
     out_root = None
     if out is not None:
-        from stack.commands.run import check_writable
+        from stack.commands.common import check_writable
 
         out_root = Path(out) / f"drills_{time.strftime('%Y%m%d-%H%M%S')}"
         check_writable(out_root)

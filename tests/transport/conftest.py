@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -72,9 +73,13 @@ def served_core_tiny(endpoint):
     """core_tiny served by `serve_policy_main` (what `stack serve-policy` runs) elsewhere."""
     code = ("from stack.transport.server import serve_policy_main; "
             f"serve_policy_main('core_tiny', '{endpoint}')")
+    # Bit-identical chunks need the same float summation order on both sides, so the
+    # same torch thread count: the server and this process both run one.
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                            env={**os.environ, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1"})
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
     try:
         ready, _, _ = select.select([proc.stdout], [], [], 60)
         line = proc.stdout.readline() if ready else ""
@@ -82,6 +87,7 @@ def served_core_tiny(endpoint):
             line + (proc.stderr.read() if proc.poll() is not None else ""))
         yield endpoint
     finally:
+        torch.set_num_threads(threads)
         proc.terminate()  # SIGTERM: the server closes and reports what it served
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 0 and "chunks served" in err, err
