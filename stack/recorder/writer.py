@@ -225,6 +225,9 @@ class RecordingWriter:
         detach.start()
         detach.join(DETACH_TIMEOUT_S)
         if detach.is_alive():
+            # The broken sink will never drain: without this, Rerun's exit hook would wait
+            # on it and the process would hang after the episode has finished.
+            rr.unregister_shutdown()
             return -1
         try:
             return cut_torn_tail(self.path)
