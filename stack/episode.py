@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,12 +17,6 @@ from stack.inference import Request, SimulatedInference, ThreadedInference
 from stack.preprocess import policy_observation
 from stack.step import SafetyEvent, StepRecord, StepSubscriber
 from stack.summary import CommandAudit, EventLog
-
-
-@dataclass
-class EpisodeResult:
-    summary: dict[str, Any]
-    out_dir: Path | None
 
 
 @dataclass
