@@ -14,7 +14,7 @@ import torch
 from torch import nn
 
 from policy.configs import PolicyConfig
-from policy.layers import EncoderLayer
+from policy.layers import EncoderLayer, patchify
 from policy.tokenizer import Tokenizer
 
 # ImageNet statistics: a common choice that keeps pixel inputs near zero mean, unit scale.
@@ -61,8 +61,8 @@ class TinyVL(nn.Module):
             ids, id_mask = self.tokenizer.batch(list(prompts or []))
             ids, id_mask = ids.to(images.device), id_mask.to(images.device)
         B, n_cam = images.shape[:2]
-        x = self.patch(pixels(images.flatten(0, 1)))  # [B*n_cam, d, s, s]
-        x = x.flatten(2).transpose(1, 2).unflatten(0, (B, n_cam))  # [B, n_cam, P, d]
+        x = patchify(self.patch, pixels(images.flatten(0, 1)))  # [B*n_cam, P, d]
+        x = x.unflatten(0, (B, n_cam))  # [B, n_cam, P, d]
         img = (x + self.patch_pos + self.cam_embed).flatten(1, 2)
         txt = self.text_embed(ids) + self.text_pos[: ids.shape[1]]
         z = torch.cat([img, txt], dim=1)

@@ -11,6 +11,7 @@ import torch
 from torch import nn
 
 from policy.configs import PolicyConfig
+from policy.layers import patchify
 
 
 def depth_channels(depth: torch.Tensor, max_m: float) -> torch.Tensor:
@@ -33,6 +34,6 @@ class DepthEncoder(nn.Module):
     def forward(self, depth: torch.Tensor) -> torch.Tensor:
         """depth [B, n_cam, S, S] metres -> Z_mod [B, n_cam * P, d_c]."""
         B, n_cam = depth.shape[:2]
-        x = self.proj(depth_channels(depth.flatten(0, 1), self.max_m))
-        x = x.flatten(2).transpose(1, 2).unflatten(0, (B, n_cam))
+        x = patchify(self.proj, depth_channels(depth.flatten(0, 1), self.max_m))
+        x = x.unflatten(0, (B, n_cam))
         return self.ln(x + self.patch_pos + self.cam_embed).flatten(1, 2)

@@ -11,6 +11,21 @@ def gelu(x: torch.Tensor) -> torch.Tensor:
     return F.gelu(x, approximate="tanh")
 
 
+def patchify(conv: nn.Conv2d, x: torch.Tensor) -> torch.Tensor:
+    """A kernel = stride conv as one matmul over the patches: [N, C, S, S] -> [N, P, d].
+
+    The same numbers as `conv(x).flatten(2).transpose(1, 2)`, at a fraction of the cost
+    of mkldnn's convolution on a few small images (the patch projector of the VL encoder
+    and the depth encoder).
+    """
+    N, C, S, _ = x.shape
+    p = conv.kernel_size[0]
+    n = S // p
+    x = x[..., : n * p, : n * p]  # like the conv, drop a remainder that is no full patch
+    patches = x.reshape(N, C, n, p, n, p).permute(0, 2, 4, 1, 3, 5).reshape(N, n * n, C * p * p)
+    return F.linear(patches, conv.weight.flatten(1), conv.bias)
+
+
 class SelfAttention(nn.Module):
     def __init__(self, dim: int, heads: int):
         super().__init__()

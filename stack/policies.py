@@ -18,6 +18,7 @@ from stack.paths import REPO_ROOT
 
 SCRIPTED = "scripted"
 REMOTE_PREFIX = "zenoh:"
+INFERENCE_THREADS = 1  # torch intra-op threads for a local policy (see load)
 
 
 @dataclass
@@ -70,8 +71,15 @@ def load(
 
         # The deadline is the transport config's request_timeout_s.
         return connect_policy(choice.spec, cfg=load_config(transport))
+    import torch
+
     import policy as policy_pkg
 
+    # A batch-1 chunk is too small to split across cores: a second intra-op thread mostly
+    # waits on the first (core_tiny 30 ms with one thread, 130 ms with two while the twin
+    # runs beside it), and one thread leaves the other core to physics and rendering. The
+    # same count on both sides also keeps served chunks bit-identical to local ones.
+    torch.set_num_threads(INFERENCE_THREADS)
     try:
         return (
             policy_pkg.load(choice.spec, seed=seed)

@@ -1,7 +1,9 @@
 """`stack bench policy`: CoRE-VLA's cost, measured side by side with the dense ablation.
 
 All figures come from one run, with core and dense calls interleaved so that the
-machine's other load hits both alike, torch pinned to 2 threads:
+machine's other load hits both alike. Batch-1 figures run with the stack's inference
+thread count (`stack.policies.INFERENCE_THREADS`, one: at this size a second intra-op
+thread only waits); the compute-bound large figures use both cores.
 
 - chunk_ms_p50/p99: one `core_tiny` chunk (encode once + K Euler steps, batch 1);
   rtc_chunk_ms_p50: the same with real-time-chunking guidance; dense_chunk_ms_p50:
@@ -28,8 +30,9 @@ import policy
 from policy.dit import ActionDiT
 from policy.flops import count_flops
 from policy.params import cross_dim
+from stack.policies import INFERENCE_THREADS
 
-THREADS = 2
+LARGE_THREADS = 2  # the large DiT at batch 8 is compute-bound: every core helps
 # LIBERO scale: 2 cameras x 7 x 7 merged Qwen3-VL patches, ~30 text tokens, and
 # 2 x 8 x 8 depth tokens from the 28-px conv projector: L_c = 256
 LARGE_COND = 256
@@ -141,18 +144,21 @@ def dit_ratios(core_cfg: policy.PolicyConfig, batch: int, cond_len: int | None,
 
 
 def run() -> dict:
-    torch.set_num_threads(THREADS)
+    torch.set_num_threads(INFERENCE_THREADS)
     figures = chunk_latency()
     small = dit_ratios(policy.load_config("core_tiny"), batch=1, cond_len=None, rounds=100)
+    torch.set_num_threads(LARGE_THREADS)
     large = dit_ratios(large_config(), batch=8, cond_len=LARGE_COND, rounds=2)
     figures.update({"core_over_dense_flops": small["flops"], "paper_bound": small["bound"],
                     "core_over_dense_time": small["time"],
                     "core_over_dense_time_large": large["time"],
-                    "paper_bound_large": large["bound"]})
+                    "paper_bound_large": large["bound"],
+                    "threads": INFERENCE_THREADS, "threads_large": LARGE_THREADS})
     return figures
 
 
 if __name__ == "__main__":  # details beyond the contract's keys, for development
-    torch.set_num_threads(THREADS)
+    torch.set_num_threads(INFERENCE_THREADS)
     print(dit_ratios(policy.load_config("core_tiny"), 1, None, 200))
+    torch.set_num_threads(LARGE_THREADS)
     print(dit_ratios(large_config(), 8, LARGE_COND, 3))

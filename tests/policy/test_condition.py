@@ -91,3 +91,12 @@ def test_intent_pools_text_tokens_only():
     with torch.no_grad():
         vl2 = m.backbone(255 - images, ["fold the cloth", "pick the cucumber and place it"])
     assert (vl2.tokens[:, n_img:] - vl.tokens[:, n_img:]).abs().max() > 1e-3
+
+
+def test_patch_projection_is_the_kernel_equals_stride_convolution():
+    from policy.layers import patchify
+
+    conv = torch.nn.Conv2d(2, 8, 4, stride=4)
+    x = torch.randn(3, 2, 18, 18)  # 18 px: a 2-px remainder the conv drops as well
+    ref = conv(x).flatten(2).transpose(1, 2)
+    assert torch.allclose(patchify(conv, x), ref, atol=1e-5)
