@@ -1,14 +1,16 @@
 """`stack bench recorder`: what recording costs, per frame and as a share of the loop.
 
 The loop is the twin's fold scene stepped one control period at a time with its three
-cameras rendered (RGB + depth, 224^2) and its ground truth read: the part of a twin
+cameras (RGB + depth, 224^2, at the robot config's camera rate: 30 Hz against the 50 Hz
+loop, so 3 steps in 5 bring new frames) and its ground truth read: the part of a twin
 episode step that the recorder has to keep up with, without the policy and executor
 (so the share reported is an upper bound for a full episode). Rounds with and without
 the recorder alternate so that both see the same machine load.
 
-- `ms_per_frame`: writer-thread CPU time per recorded step (3 RGB as JPEG, 3 depth as
-  uint16 mm, the four 14-series, health, body poses, cloth points, chunks), median over
-  rounds; `ms_per_frame_wall` is the same in wall time (it includes waiting for a core).
+- `ms_per_frame`: process CPU per recorded control step (each new capture's 3 RGB as
+  JPEG and 3 depth as uint16 mm, the four 14-series, health, body poses, cloth points,
+  chunks), median over rounds; `ms_per_frame_wall` is the same in wall time (it
+  includes waiting for a core).
 - `overhead_fraction`: (loop time with the recorder - without) / without, the finish
   (drain + footer) included; `on_step_ms_p50`: what `on_step` costs the loop thread.
 """
@@ -16,6 +18,7 @@ the recorder alternate so that both see the same machine load.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import resource
 import tempfile
@@ -42,11 +45,12 @@ def run(rounds: int = ROUNDS, steps_per_round: int = STEPS_PER_ROUND, seed: int 
     from twin.world import make_world
 
     world = make_world("fold", seed=seed)
+    cams = _Cameras(world, camera_rate_hz())
     rng = np.random.default_rng(seed)
     episode_steps = round(load_task_episode_s() / CONTROL_DT)
     with tempfile.TemporaryDirectory(prefix="bench-recorder-") as tmp:
-        per_frame = _per_frame(world, rng, Path(tmp) / "frames.rrd")
-        loop = _overhead(world, rng, Path(tmp), rounds, steps_per_round)
+        per_frame = _per_frame(world, cams, rng, Path(tmp) / "frames.rrd")
+        loop = _overhead(world, cams, rng, Path(tmp), rounds, steps_per_round)
     world.close()
     steady = (loop["with_s"] - loop["bare_s"]) / loop["bare_s"]
     amortized = loop["start_finish_s"] / (episode_steps * loop["bare_s"] / loop["steps"])
@@ -68,6 +72,29 @@ def run(rounds: int = ROUNDS, steps_per_round: int = STEPS_PER_ROUND, seed: int 
     }
 
 
+def camera_rate_hz() -> float:
+    robot = load_yaml(named_config("robots", "aloha_twin"))
+    return float(robot.get("twin", {}).get("camera", {}).get("rate_hz", 30.0))
+
+
+class _Cameras:
+    """The twin's cameras on their own clock: between captures, reads return the last ones."""
+
+    def __init__(self, world, rate_hz: float) -> None:
+        self.world, self.rate_hz = world, rate_hz
+        self.tick: int | None = None
+        self.frames: dict[str, CameraFrame] = {}
+
+    def read(self) -> dict[str, CameraFrame]:
+        tick = math.floor(self.world.time * self.rate_hz + 1e-9)
+        if tick != self.tick:
+            t = self.world.time
+            self.frames = {c: CameraFrame(rgb, t, depth, t)
+                           for c, (rgb, depth) in self.world.render().items()}
+            self.tick = tick
+        return self.frames
+
+
 def load_task_episode_s() -> float:
     """The fold task's time limit: the episode length start and finish are spread over."""
     return float(load_yaml(named_config("tasks", "fold")).get("episode_s", 25.0))
@@ -78,9 +105,9 @@ def _cpu_s() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def _per_frame(world, rng, path: Path) -> dict:
+def _per_frame(world, cams: _Cameras, rng, path: Path) -> dict:
     """Process CPU per recorded step, steps handed over at the control rate (50 Hz)."""
-    records = [_advance(world, _step(world, rng, i)) for i in range(FRAMES // 2)]
+    records = [_advance(world, _step(world, cams, rng, i)) for i in range(FRAMES // 2)]
     records += [dataclasses.replace(r, step=r.step + len(records)) for r in records]
     rec = Recorder(path)
     rec.start(_meta(world))
@@ -100,17 +127,17 @@ def _per_frame(world, rng, path: Path) -> dict:
     }
 
 
-def _overhead(world, rng, tmp: Path, rounds: int, steps: int) -> dict:
+def _overhead(world, cams: _Cameras, rng, tmp: Path, rounds: int, steps: int) -> dict:
     """The same loop with and without the recorder, rounds interleaved."""
     out = {"bare_s": 0.0, "with_s": 0.0, "start_finish_s": 0.0, "steps": 0, "on_step": [],
            "pressure": 0}
     for r in range(rounds):
-        out["bare_s"] += sum(_loop(world, rng, steps, None, []))
+        out["bare_s"] += sum(_loop(world, cams, rng, steps, None, []))
         rec = Recorder(tmp / f"round{r}.rrd")
         t0 = time.perf_counter()
         rec.start(_meta(world))
         start = time.perf_counter() - t0
-        out["with_s"] += sum(_loop(world, rng, steps, rec, out["on_step"]))
+        out["with_s"] += sum(_loop(world, cams, rng, steps, rec, out["on_step"]))
         t0 = time.perf_counter()
         rec.finish({"steps": steps})
         out["start_finish_s"] += (start + time.perf_counter() - t0) / rounds
@@ -119,12 +146,13 @@ def _overhead(world, rng, tmp: Path, rounds: int, steps: int) -> dict:
     return out
 
 
-def _loop(world, rng, steps: int, recorder: Recorder | None, on_step: list[float]) -> list[float]:
+def _loop(world, cams: _Cameras, rng, steps: int, recorder: Recorder | None,
+          on_step: list[float]) -> list[float]:
     """`steps` control steps; returns each step's wall time."""
     times = []
     for step in range(steps):
         t0 = time.perf_counter()
-        rec = _step(world, rng, step)
+        rec = _step(world, cams, rng, step)
         if recorder is not None:
             t1 = time.perf_counter()
             recorder.on_step(rec)
@@ -157,12 +185,11 @@ def _meta(world) -> dict:
     }
 
 
-def _step(world, rng, step: int) -> StepRecord:
+def _step(world, cams: _Cameras, rng, step: int) -> StepRecord:
     t = world.time
-    frames = world.render()
-    cams = {c: CameraFrame(rgb, t, depth, t) for c, (rgb, depth) in frames.items()}
+    frames = cams.read()
     q = world.qpos14()
-    obs = Observation(t, q, world.qvel14(), cams)
+    obs = Observation(t, q, world.qvel14(), frames)
     target = q + 0.002 * np.sin(step * 0.1)
     chunk = None
     if step % REPLAN == 0:  # a chunk's worth of data, as a CoRE policy would return it
@@ -175,7 +202,7 @@ def _step(world, rng, step: int) -> StepRecord:
         chunk = ChunkEvent(actions, step, step + 2, 0.03, routing)
     health = {
         f"{c}/{s}": {"state": "ok", "score": 1.0, "reason": ""}
-        for c in cams for s in ("rgb", "depth")
+        for c in frames for s in ("rgb", "depth")
     }
     return StepRecord(
         step=step, t=t, obs=obs, q_measured=q, q_policy=target, q_limited=target,

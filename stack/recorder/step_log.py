@@ -43,6 +43,7 @@ class StepLogger:
         self.jpeg = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)]
         self.robot: Robot3D | None = None
         self.states: dict[str, str] = {}  # entity -> last logged state (log changes only)
+        self.stamps: dict[str, float] = {}  # camera entity -> capture stamp last logged
         self.routing_styled = False
         self.num_tokens: int | None = None
         self.joint_names: list[str] = []
@@ -154,15 +155,24 @@ class StepLogger:
 
     # --- parts ----------------------------------------------------------------------------
     def _frame(self, cam: str, frame: Any, step: int, t: float) -> None:
+        # Cameras run slower than the loop (30 Hz against 50 Hz): each capture is logged
+        # once, at the step it arrived; between captures the viewer holds it, as the robot
+        # did. A dropout is logged as a Clear, so it shows blank rather than a stale frame.
+        rgb_at, depth_at = E.cam_rgb(cam), E.cam_depth(cam)
         if frame.rgb is None:
-            self.stream.log(E.cam_rgb(cam), rr.Clear(recursive=False))  # a dropout shows blank
-        else:
-            self.buf.add(E.cam_rgb(cam), "jpeg", step, t, self._jpeg(frame.rgb))
-        if frame.depth is not None:
-            self.buf.add(E.cam_depth(cam), "depth_mm", step, t, _depth_mm(frame.depth))
-        elif self.states.get(E.cam_depth(cam)) != "none":  # depth lost: blank, not a stale frame
-            self.stream.log(E.cam_depth(cam), rr.Clear(recursive=False))
-        self.states[E.cam_depth(cam)] = "none" if frame.depth is None else "ok"
+            self.stream.log(rgb_at, rr.Clear(recursive=False))
+            self.stamps.pop(rgb_at, None)
+        elif self.stamps.get(rgb_at) != frame.rgb_stamp:
+            self.buf.add(rgb_at, "jpeg", step, t, self._jpeg(frame.rgb))
+            self.stamps[rgb_at] = frame.rgb_stamp
+        if frame.depth is None:
+            if self.states.get(depth_at) != "none":
+                self.stream.log(depth_at, rr.Clear(recursive=False))
+            self.stamps.pop(depth_at, None)
+        elif self.stamps.get(depth_at) != frame.depth_stamp:
+            self.buf.add(depth_at, "depth_mm", step, t, _depth_mm(frame.depth))
+            self.stamps[depth_at] = frame.depth_stamp
+        self.states[depth_at] = "none" if frame.depth is None else "ok"
 
     def _jpeg(self, rgb: np.ndarray) -> bytes:
         bgr = cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR)

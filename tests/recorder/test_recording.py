@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -115,3 +116,27 @@ def test_layout_and_metadata_are_in_the_file(recorded):
     out = subprocess.run([str(Path(sys.executable).with_name("rerun")), "rrd", "verify",
                           str(path)], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr[-500:]
+
+
+def test_a_camera_slower_than_the_loop_is_logged_once_per_capture(tmp_path):
+    # 30 Hz cameras on the 50 Hz loop: between captures the robot re-reads the same frame
+    # with its old stamp; the recording holds each capture once, at the step it arrived.
+    recs, arrived, cams, tick = [], [], None, None
+    for r in episode.records(20):
+        if int(r.t * 30.0 + 1e-9) != tick:  # a new capture, stamped at its clock tick
+            tick = int(r.t * 30.0 + 1e-9)
+            cams = {c: dataclasses.replace(f, rgb_stamp=tick / 30.0, depth_stamp=tick / 30.0)
+                    for c, f in r.obs.cams.items()}
+            arrived.append(r.step)
+        recs.append(dataclasses.replace(r, obs=dataclasses.replace(r.obs, cams=cams)))
+    path = tmp_path / "episode.rrd"
+    recorder = Recorder(path, WriterSettings(max_frames=len(recs)))
+    recorder.start(episode.meta())
+    for r in recs:
+        recorder.on_step(r)
+    recorder.finish({})
+    back = Recording(path)
+    assert len(arrived) == 12  # 20 steps of 20 ms = 0.4 s: ticks 0..11 of a 30 Hz clock
+    for cam in episode.CAMERAS:
+        assert back.steps(E.cam_rgb(cam), "EncodedImage:blob") == arrived
+        assert back.steps(E.cam_depth(cam), "DepthImage:buffer") == arrived
