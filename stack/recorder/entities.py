@@ -9,7 +9,8 @@ from __future__ import annotations
 STEP = "step"  # control step (sequence)
 SIM_TIME = "sim_time"  # seconds: simulated time in the twin, wall time on the real robot
 
-# What the policy saw.
+# What the policy saw: each camera capture once, at the step it arrived (cameras run at
+# their own rate, 30 Hz on a 50 Hz loop); a dropout is a Clear, so it shows blank.
 CAMS = "/cams"
 
 
