@@ -45,7 +45,7 @@ class ActionDiT(nn.Module):
         super().__init__()
         d = cfg.dit_dim
         self.cfg = cfg
-        self.state = nn.Sequential(nn.Linear(cfg.state_dim, d), nn.GELU("tanh"), nn.Linear(d, d))
+        self.state = nn.Sequential(nn.Linear(cfg.state_dim, d), nn.GELU(), nn.Linear(d, d))
         self.queries = nn.Parameter(torch.randn(cfg.num_queries, d) * 0.02)
         self.action_in = ActionEncoder(cfg.action_dim, cfg.horizon, d)
         layers = []

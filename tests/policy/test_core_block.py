@@ -89,7 +89,7 @@ def test_expert_update_is_gated_by_p_and_pi():
     e = int(r.experts[0, 0])
     x = blk.ln_f(h_t)[0, 0]
     ex = blk.experts
-    y = torch.nn.functional.gelu(x @ ex.w1[e], approximate="tanh") @ ex.w2[e]
+    y = torch.nn.functional.gelu(x @ ex.w1[e]) @ ex.w2[e]
     want = h_t[0, 0] + p * r.pi[0, 0, e] * y
     torch.testing.assert_close(out[0, i], want, rtol=1e-5, atol=1e-5)
     assert e == int(r.pi[0, 0].argmax())
