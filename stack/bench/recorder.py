@@ -18,20 +18,24 @@ the recorder alternate so that both see the same machine load.
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 import resource
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from robots.aloha.config import load_robot_config
 from robots.aloha.interface import CameraFrame, Observation
 from stack.config import load_yaml, named_config
 from stack.recorder import Recorder
 from stack.recorder.blueprint import default_joint_names
 from stack.step import ChunkEvent, StepRecord
+
+if TYPE_CHECKING:
+    from twin.sensors import CameraSensors
 
 ROUNDS = 3
 STEPS_PER_ROUND = 40
@@ -42,10 +46,11 @@ REPLAN = 8
 
 def run(rounds: int = ROUNDS, steps_per_round: int = STEPS_PER_ROUND, seed: int = 0) -> dict:
     os.environ.setdefault("MUJOCO_GL", "egl")
+    from twin.sensors import CameraSensors
     from twin.world import make_world
 
     world = make_world("fold", seed=seed)
-    cams = _Cameras(world, camera_rate_hz())
+    cams = CameraSensors(world, rate_hz=camera_rate_hz())  # the twin's own camera clock
     rng = np.random.default_rng(seed)
     episode_steps = round(load_task_episode_s() / CONTROL_DT)
     with tempfile.TemporaryDirectory(prefix="bench-recorder-") as tmp:
@@ -73,26 +78,7 @@ def run(rounds: int = ROUNDS, steps_per_round: int = STEPS_PER_ROUND, seed: int 
 
 
 def camera_rate_hz() -> float:
-    robot = load_yaml(named_config("robots", "aloha_twin"))
-    return float(robot.get("twin", {}).get("camera", {}).get("rate_hz", 30.0))
-
-
-class _Cameras:
-    """The twin's cameras on their own clock: between captures, reads return the last ones."""
-
-    def __init__(self, world, rate_hz: float) -> None:
-        self.world, self.rate_hz = world, rate_hz
-        self.tick: int | None = None
-        self.frames: dict[str, CameraFrame] = {}
-
-    def read(self) -> dict[str, CameraFrame]:
-        tick = math.floor(self.world.time * self.rate_hz + 1e-9)
-        if tick != self.tick:
-            t = self.world.time
-            self.frames = {c: CameraFrame(rgb, t, depth, t)
-                           for c, (rgb, depth) in self.world.render().items()}
-            self.tick = tick
-        return self.frames
+    return load_robot_config("aloha_twin").twin.camera.rate_hz
 
 
 def load_task_episode_s() -> float:
@@ -105,7 +91,7 @@ def _cpu_s() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def _per_frame(world, cams: _Cameras, rng, path: Path) -> dict:
+def _per_frame(world, cams: CameraSensors, rng, path: Path) -> dict:
     """Process CPU per recorded step, steps handed over at the control rate (50 Hz)."""
     records = [_advance(world, _step(world, cams, rng, i)) for i in range(FRAMES // 2)]
     records += [dataclasses.replace(r, step=r.step + len(records)) for r in records]
@@ -127,7 +113,7 @@ def _per_frame(world, cams: _Cameras, rng, path: Path) -> dict:
     }
 
 
-def _overhead(world, cams: _Cameras, rng, tmp: Path, rounds: int, steps: int) -> dict:
+def _overhead(world, cams: CameraSensors, rng, tmp: Path, rounds: int, steps: int) -> dict:
     """The same loop with and without the recorder, rounds interleaved."""
     out = {"bare_s": 0.0, "with_s": 0.0, "start_finish_s": 0.0, "steps": 0, "on_step": [],
            "pressure": 0}
@@ -146,7 +132,7 @@ def _overhead(world, cams: _Cameras, rng, tmp: Path, rounds: int, steps: int) ->
     return out
 
 
-def _loop(world, cams: _Cameras, rng, steps: int, recorder: Recorder | None,
+def _loop(world, cams: CameraSensors, rng, steps: int, recorder: Recorder | None,
           on_step: list[float]) -> list[float]:
     """`steps` control steps; returns each step's wall time."""
     times = []
@@ -185,9 +171,9 @@ def _meta(world) -> dict:
     }
 
 
-def _step(world, cams: _Cameras, rng, step: int) -> StepRecord:
+def _step(world, cams: CameraSensors, rng, step: int) -> StepRecord:
     t = world.time
-    frames = cams.read()
+    frames = {c: CameraFrame(*reading) for c, reading in cams.read().items()}
     q = world.qpos14()
     obs = Observation(t, q, world.qvel14(), frames)
     target = q + 0.002 * np.sin(step * 0.1)

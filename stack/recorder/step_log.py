@@ -43,7 +43,7 @@ class StepLogger:
         self.jpeg = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)]
         self.robot: Robot3D | None = None
         self.states: dict[str, str] = {}  # entity -> last logged state (log changes only)
-        self.stamps: dict[str, float] = {}  # camera entity -> capture stamp last logged
+        self.stamps: dict[str, float | None] = {}  # camera entity -> stamp logged (None: cleared)
         self.routing_styled = False
         self.num_tokens: int | None = None
         self.joint_names: list[str] = []
@@ -161,18 +161,17 @@ class StepLogger:
         rgb_at, depth_at = E.cam_rgb(cam), E.cam_depth(cam)
         if frame.rgb is None:
             self.stream.log(rgb_at, rr.Clear(recursive=False))
-            self.stamps.pop(rgb_at, None)
+            self.stamps[rgb_at] = None
         elif self.stamps.get(rgb_at) != frame.rgb_stamp:
             self.buf.add(rgb_at, "jpeg", step, t, self._jpeg(frame.rgb))
             self.stamps[rgb_at] = frame.rgb_stamp
         if frame.depth is None:
-            if self.states.get(depth_at) != "none":
+            if self.stamps.get(depth_at, 0.0) is not None:  # depth lost: clear it once
                 self.stream.log(depth_at, rr.Clear(recursive=False))
-            self.stamps.pop(depth_at, None)
+            self.stamps[depth_at] = None
         elif self.stamps.get(depth_at) != frame.depth_stamp:
             self.buf.add(depth_at, "depth_mm", step, t, _depth_mm(frame.depth))
             self.stamps[depth_at] = frame.depth_stamp
-        self.states[depth_at] = "none" if frame.depth is None else "ok"
 
     def _jpeg(self, rgb: np.ndarray) -> bytes:
         bgr = cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR)

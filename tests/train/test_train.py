@@ -180,6 +180,16 @@ def test_the_paper_recipe_dense_then_core_with_ema(dataset, tmp_path):
         train_command(args(dataset, bad, tmp_path / "bad"))
 
 
+BAD_SETS = {  # cases that are one bad --set
+    "cameras": "policy_overrides.cameras=[cam_high, cam_top]",
+    "image_size": "policy_overrides.image_size=64",
+    "config_key": "bogus=1",
+    "policy_key": "policy_overrides.bogus=1",
+    "bad_value": "steps=0",
+    "all_held_out": "val_episodes=4",
+}
+
+
 def _broken_copy(dataset, tmp_path):
     broken = tmp_path / "broken"
     shutil.copytree(dataset, broken)
@@ -222,18 +232,8 @@ def test_bad_input_is_one_clear_error(case, match, dataset, tmp_path):
         data = _broken_copy(dataset, tmp_path)
         rgb = sorted((data / "episodes").glob("s*"))[1] / "rgb.npy"
         rgb.write_bytes(rgb.read_bytes()[:300])
-    elif case == "cameras":
-        sets = ["policy_overrides.cameras=[cam_high, cam_top]"]
-    elif case == "image_size":
-        sets = ["policy_overrides.image_size=64"]
-    elif case == "config_key":
-        sets = ["bogus=1"]
-    elif case == "policy_key":
-        sets = ["policy_overrides.bogus=1"]
-    elif case == "bad_value":
-        sets = ["steps=0"]
-    elif case == "all_held_out":
-        sets = ["val_episodes=4"]
+    elif case in BAD_SETS:
+        sets = [BAD_SETS[case]]
     elif case == "unknown_config":
         config = "nope"
     with pytest.raises(UserError, match=match) as err:
