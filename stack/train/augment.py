@@ -1,8 +1,15 @@
-"""Random shifts of the camera frames (DrQ / Diffusion Policy style), seeded per step.
+"""Training-time augmentations, seeded per step.
 
-Each sample's frames move by up to `pixels` in x and y, edges replicated; RGB and
-depth of one camera move together so they stay registered. It helps a small dataset
-generalize over small camera and object-pose differences.
+`random_shift` (DrQ / Diffusion Policy style): each sample's frames move by up to
+`pixels` in x and y, edges replicated; RGB and depth of one camera move together so they
+stay registered. It helps a small dataset generalize over small camera and object-pose
+differences.
+
+`state_noise`: Gaussian noise on the proprioceptive input only, the chunk's targets stay
+clean. A behaviour-cloned policy that sees its exact joints learns to copy them (the
+"copycat" shortcut): once closed loop drifts a little off the expert's path it holds
+there, taking the drifted pose for an earlier phase. With a noisy state it has to place
+itself from the cameras, and the clean targets pull it back to the path.
 """
 
 from __future__ import annotations
@@ -38,3 +45,12 @@ def random_shift(batch: dict, pixels: int, rng: np.random.Generator) -> dict:
     if depth:
         out["depth"] = depth
     return out
+
+
+def state_noise(batch: dict, std: float, rng: np.random.Generator) -> dict:
+    """A copy of `batch` whose `state` has N(0, std^2) added (robot units: rad, gripper)."""
+    if std <= 0:
+        return batch
+    state = batch["state"]
+    noise = torch.from_numpy(rng.normal(0.0, std, size=tuple(state.shape)).astype(np.float32))
+    return {**batch, "state": state + noise.to(state.dtype)}

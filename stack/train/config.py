@@ -37,6 +37,7 @@ class TrainConfig:
     ema: float = 0.0  # EMA decay of the weights (e.g. 0.999, reached after a warmup); 0 = off
     action_stream: Literal["action", "target"] = "action"  # what the chunk is read from
     augment_shift: int = 0  # random shift of every camera frame by up to N pixels; 0 = off
+    state_noise: float = 0.0  # std of Gaussian noise on the state input (rad); 0 = off
     seed: int = 0
     device: str = "auto"  # auto | cpu | cuda | cuda:N
     threads: int = 0  # torch intra-op threads on CPU; 0 = torch's default
@@ -68,6 +69,7 @@ class TrainConfig:
         need(self.log_every >= 1, "log_every must be >= 1")
         need(self.threads >= 0, "threads must be >= 0")
         need(self.augment_shift >= 0, "augment_shift must be >= 0 (pixels; 0 = off)")
+        need(self.state_noise >= 0.0, "state_noise must be >= 0 (rad; 0 = off)")
         need(self.val_episodes >= 0, "val_episodes must be >= 0")
         need(
             self.val_every >= 1 and self.val_batches >= 1, "val_every and val_batches must be >= 1"

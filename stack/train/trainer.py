@@ -26,7 +26,7 @@ from stack import config as stack_config
 from stack.errors import UserError
 from stack.progress import bar
 from stack.train import state as ckpt
-from stack.train.augment import random_shift
+from stack.train.augment import random_shift, state_noise
 from stack.train.config import TrainConfig
 from stack.train.data import BatchOrder, DemoData
 from stack.train.distributed import Place, setup
@@ -295,6 +295,9 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
             run.data.batch(ids),
             cfg.augment_shift,
             np.random.default_rng([cfg.seed, step, place.rank, 1]),
+        )
+        batch = state_noise(
+            batch, cfg.state_noise, np.random.default_rng([cfg.seed, step, place.rank, 2])
         )
         batch = _to(batch, place.device)
         lrs = set_lr(opt, step, cfg)

@@ -92,3 +92,15 @@ def test_random_shift_moves_rgb_and_depth_together(dataset):
     assert random_shift(b, 0, np.random.default_rng(0)) is b
     again = random_shift(b, 3, np.random.default_rng(0))
     assert torch.equal(again["depth"]["cam_left_wrist"], s["depth"]["cam_left_wrist"])
+
+
+def test_state_noise_touches_only_the_state_and_is_seeded(dataset):
+    from stack.train.augment import state_noise
+
+    b = open_data(dataset).batch(np.arange(len(open_data(dataset))))
+    s = state_noise(b, 0.05, np.random.default_rng(0))
+    d = s["state"] - b["state"]
+    assert 0.04 < float(d.std()) < 0.06 and abs(float(d.mean())) < 0.01
+    assert s["actions"] is b["actions"] and s["images"] is b["images"]  # targets stay clean
+    assert torch.equal(state_noise(b, 0.05, np.random.default_rng(0))["state"], s["state"])
+    assert state_noise(b, 0.0, np.random.default_rng(0)) is b
