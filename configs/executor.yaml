@@ -2,7 +2,7 @@
 # Every key can be overridden with --set, e.g. --set strategy=open_loop --set latency.seconds=0.3
 strategy: rtc            # open_loop | temporal_ensemble | rtc
 mode: joint              # joint (14 joint targets) | ee (a pose per gripper, see README)
-replan: 8                # steps between chunk requests (17-target chunks, 0.1 s delay: 4 steps of slack)
+replan: auto             # steps between chunk requests; auto: half the policy's chunk (8 for 17 rows, 25 for 50)
 min_remaining: 2         # also ask when fewer steps than this are left in the newest chunk
 ensemble_decay: 0.01     # temporal ensembling (ACT): w_i = exp(-m i), i = 0 the oldest chunk
 

@@ -105,7 +105,10 @@ def run_one(
         dt = 1.0 / cfg.robot.control_hz
         from stack.executor import Executor
 
-        executor = Executor(cfg.executor, desc, robot.kinematics_model(), control_dt=dt)
+        executor = Executor(
+            cfg.executor, desc, robot.kinematics_model(), control_dt=dt,
+            chunk_rows=getattr(policy, "horizon", None),
+        )
         max_steps = round(cfg.task.episode_s / dt)
         subscribers = list(subscribers)
         recorder = None

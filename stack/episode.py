@@ -159,7 +159,7 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
         "max_speed_ratio": round(audit.max_speed_ratio, 4),
         "command_digest": audit.digest,
         "recording": parts.meta.get("recording"),
-        "executor": ex.stats.summary(),
+        "executor": {**ex.stats.summary(), "replan": ex.schedule.replan},
     }
     for s in subs:
         s.finish(summary)

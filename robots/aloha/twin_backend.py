@@ -218,7 +218,7 @@ class ScriptedPolicy:
     ):
         self.expert = expert
         self.description = description
-        self.horizon = int(horizon)
+        self.horizon = int(horizon) + 1  # rows of a chunk (H + 1), as on every policy face
         self.dt = float(dt)
         self.cameras = tuple(cameras)
         self.expert.reset()
@@ -228,12 +228,12 @@ class ScriptedPolicy:
 
     def infer(self, obs: dict, z_mod: int = 1, seed: int = 0, guide=None) -> dict[str, Any]:
         """{"actions": float32[H+1, 14]}: targets for t_now ... t_now + H*dt, stack units."""
-        out = self.expert.infer(obs, horizon=self.horizon + 1, dt=self.dt)
+        out = self.expert.infer(obs, horizon=self.horizon, dt=self.dt)
         a = np.asarray(out["actions"], dtype=np.float64)
-        if a.shape != (self.horizon + 1, 14) or not np.all(np.isfinite(a)):
+        if a.shape != (self.horizon, 14) or not np.all(np.isfinite(a)):
             raise ValueError(
                 f"the twin's expert returned actions of shape {a.shape} (finite: "
-                f"{bool(np.all(np.isfinite(a)))}), expected ({self.horizon + 1}, 14) finite"
+                f"{bool(np.all(np.isfinite(a)))}), expected ({self.horizon}, 14) finite"
             )
         a = self.description.from_native(a, BACKEND)
         gi = list(GRIPPER_INDEX)

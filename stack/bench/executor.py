@@ -147,7 +147,7 @@ def run() -> dict:
     gc.collect()
     for strategy in ("rtc", "open_loop", "temporal_ensemble"):
         c = ExecutorConfig(**{**cfg.__dict__, "strategy": strategy})
-        ex = Executor(c, desc, model, CONTROL_DT)
+        ex = Executor(c, desc, model, CONTROL_DT, chunk_rows=HORIZON)
         times: list[tuple[float, float]] = []
         _drive(ex, SyntheticPolicy(desc, seed=0), STEPS, delay, times)
         f = _wall_and_cpu(times)
@@ -160,9 +160,9 @@ def run() -> dict:
             figures["strategy"] = strategy
         figures[f"{strategy}_step_ms_p50"], figures[f"{strategy}_step_ms_p99"] = p50, p99
         figures[f"{strategy}_step_cpu_ms_p99"] = c99
-    ex = Executor(cfg, desc, model, CONTROL_DT)
+    ex = Executor(cfg, desc, model, CONTROL_DT, chunk_rows=HORIZON)
     figures.update(_stage_times(ex, SyntheticPolicy(desc, seed=0), STEPS, delay))
-    live = _live_fraction(Executor(cfg, desc, model, CONTROL_DT), desc)
+    live = _live_fraction(Executor(cfg, desc, model, CONTROL_DT, chunk_rows=HORIZON), desc)
     figures["collision_rows_live_fraction"] = live
     figures["steps"] = STEPS - WARMUP
     figures["note"] = "step_ms: wall clock (other load shows in p99); step_cpu_ms: thread CPU time"
@@ -228,7 +228,7 @@ def compare_strategies(
 
 def _synthetic_episode(sets: list[str], seed: int, steps: int, horizon: int) -> dict:
     cfg, desc, model = _setup(sets)
-    ex = Executor(cfg, desc, model, CONTROL_DT)
+    ex = Executor(cfg, desc, model, CONTROL_DT, chunk_rows=horizon)
     pol = SyntheticPolicy(desc, seed, horizon=horizon)
     delay = ex.latency.planned_steps
     cmds = _drive(ex, pol, steps, delay)

@@ -151,7 +151,10 @@ class GuardConfig:
 class ExecutorConfig:
     strategy: Strategy = "rtc"
     mode: Literal["joint", "ee"] = "joint"
-    replan: int = 10  # steps between chunk requests (open loop: steps executed per chunk)
+    # Steps between chunk requests (open loop: steps executed per chunk); "auto": half
+    # the policy's chunk, RTC's execution horizon (a policy trained on 1-s chunks that
+    # is re-asked every 0.16 s keeps postponing what it plans for the chunk's end).
+    replan: int | Literal["auto"] = "auto"
     min_remaining: int = 2  # also ask when fewer steps than this are left in the newest chunk
     ensemble_decay: float = 0.01  # ACT's m in w_i = exp(-m i), i = 0 the oldest chunk
     rtc: RtcConfig = field(default_factory=RtcConfig)
@@ -161,12 +164,21 @@ class ExecutorConfig:
     guard: GuardConfig = field(default_factory=GuardConfig)
 
     def __post_init__(self) -> None:
-        if self.replan < 1:
-            raise ValueError(f"replan must be >= 1 step, got {self.replan}")
+        if self.replan != "auto" and not (type(self.replan) is int and self.replan >= 1):
+            raise ValueError(f"replan must be 'auto' or >= 1 step, got {self.replan!r}")
         if self.min_remaining < 0:
             raise ValueError(f"min_remaining must be >= 0, got {self.min_remaining}")
         if not math.isfinite(self.ensemble_decay):
             raise ValueError("ensemble_decay must be a finite number")
+
+
+    def replan_steps(self, chunk_rows: int | None) -> int:
+        """`replan` in steps; "auto" needs the rows of the policy's chunks (H + 1)."""
+        if self.replan != "auto":
+            return self.replan
+        if chunk_rows is None or chunk_rows < 1:
+            raise ValueError("replan 'auto' needs the policy's chunk length: pass chunk_rows")
+        return max(1, chunk_rows // 2)
 
 
 def load_executor_config(overrides: list[str] = (), path=None) -> ExecutorConfig:

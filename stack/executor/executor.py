@@ -73,12 +73,14 @@ class Executor:
         desc: JointLimits,
         model: mujoco.MjModel,
         control_dt: float = 0.02,
+        chunk_rows: int | None = None,
     ) -> None:
+        """`chunk_rows`: rows of the policy's chunks (its `horizon`), for `replan: auto`."""
         check_limits(desc)
         self.cfg = cfg
         self.dt = control_dt
         self.desc = desc
-        self.schedule = ChunkSchedule(cfg.replan, cfg.min_remaining)
+        self.schedule = ChunkSchedule(cfg.replan_steps(chunk_rows), cfg.min_remaining)
         self.latency = LatencyModel(cfg.latency, control_dt)
         self.blender = make_blender(cfg.strategy, cfg.ensemble_decay, cfg.rtc.schedule)
         self.limits = LimitsFilter(model, desc, cfg.limits, control_dt, cfg.mode)

@@ -38,10 +38,11 @@ def run(
     delay: int = 3,
     usable_delay=None,
     q0=None,
+    chunk_rows: int = 17,
 ) -> Trace:
     """`source(step, q_now) -> chunk` is called whenever the executor asks; the chunk is
     usable `delay` steps later (or `usable_delay(k)` for the k-th request)."""
-    ex = Executor(cfg, desc, model, control_dt=0.02)
+    ex = Executor(cfg, desc, model, control_dt=0.02, chunk_rows=chunk_rows)
     q = np.array(desc.home if q0 is None else q0, float)
     ex.reset(q)
     out_c, out_l, out_p, near, events, seams = [], [], [], [], [], []

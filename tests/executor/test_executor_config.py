@@ -15,11 +15,21 @@ def test_the_shipped_config_loads_and_overrides_apply():
     assert (cfg.strategy, cfg.latency.seconds, cfg.replan) == ("open_loop", "auto", 4)
 
 
+def test_auto_replan_is_half_the_policy_chunk():
+    cfg = load_executor_config()
+    assert cfg.replan == "auto"
+    assert [cfg.replan_steps(rows) for rows in (17, 50, 1)] == [8, 25, 1]
+    assert load_executor_config(["replan=25"]).replan_steps(17) == 25  # a number wins
+    with pytest.raises(ValueError, match="chunk length"):
+        cfg.replan_steps(None)
+
+
 @pytest.mark.parametrize(
     "override, says",
     [
         ("strategy=fast", "strategy"),
         ("replan=0", "replan"),
+        ("replan=soon", "replan"),
         ("latency.seconds=-1", "latency.seconds"),
         ("latency.seconds=soon", "latency"),
         ("limits.collision.pairs=[[left_arm, left_arm]]", "collision pair"),

@@ -114,7 +114,7 @@ def test_delays_longer_than_planned_do_not_jump(desc, arms_model):
 
 
 def test_cold_start_holds_the_measured_pose_until_the_first_chunk(desc, arms_model, cfg):
-    ex = Executor(cfg, desc, arms_model)
+    ex = Executor(cfg, desc, arms_model, chunk_rows=17)
     q0 = np.asarray(desc.home) + 0.1  # not the home pose, not zeros
     q0[[6, 13]] = 0.7
     ex.reset(q0)
@@ -168,7 +168,7 @@ def test_an_arm_pushed_into_the_table_stops_above_it(desc, arms_model):
 
 def test_safe_hold_brakes_to_rest_within_the_bounds_and_resume_follows_again(desc, arms_model):
     cfg = ExecutorConfig(strategy="open_loop", replan=100)
-    ex = Executor(cfg, desc, arms_model)
+    ex = Executor(cfg, desc, arms_model, chunk_rows=17)
     ex.reset(desc.home)
     far = np.asarray(desc.home).copy()
     far[[0, 7]] = [2.5, -2.5]
@@ -198,7 +198,7 @@ def test_safe_hold_brakes_to_rest_within_the_bounds_and_resume_follows_again(des
 
 
 def test_the_guard_holds_when_a_stage_misbehaves(desc, arms_model, cfg, monkeypatch):
-    ex = Executor(cfg, desc, arms_model)
+    ex = Executor(cfg, desc, arms_model, chunk_rows=17)
     ex.reset(desc.home)
     ex.step(0, desc.home)
 
@@ -220,7 +220,7 @@ def test_same_seed_same_commands(desc, arms_model):
 
 
 def test_a_start_outside_the_ranges_is_refused_with_a_clear_message(desc, arms_model, cfg):
-    ex = Executor(cfg, desc, arms_model)
+    ex = Executor(cfg, desc, arms_model, chunk_rows=17)
     q = np.asarray(desc.home, float).copy()
     q[1] = desc.hi[1] + 0.3
     with pytest.raises(UserError, match="left shoulder .* outside its range"):

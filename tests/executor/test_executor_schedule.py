@@ -81,7 +81,9 @@ def test_auto_latency_is_the_median_of_warm_calls_not_the_cold_spike(monkeypatch
 
 
 def test_executor_latency_from_config_and_from_timing_a_policy(desc, arms_model):
-    ex = Executor(ExecutorConfig(latency=LatencyConfig(seconds=0.3)), desc, arms_model)
+    ex = Executor(
+        ExecutorConfig(latency=LatencyConfig(seconds=0.3)), desc, arms_model, chunk_rows=17
+    )
     assert ex.latency_s() == pytest.approx(0.3)
 
     class SlowPolicy:
@@ -93,5 +95,7 @@ def test_executor_latency_from_config_and_from_timing_a_policy(desc, arms_model)
             SlowPolicy.calls += 1
             return {"actions": np.zeros((17, 14), np.float32)}
 
-    ex = Executor(ExecutorConfig(latency=LatencyConfig(seconds="auto")), desc, arms_model)
+    ex = Executor(
+        ExecutorConfig(latency=LatencyConfig(seconds="auto")), desc, arms_model, chunk_rows=17
+    )
     assert ex.latency_s(SlowPolicy()) >= 0.0 and SlowPolicy.calls == 4

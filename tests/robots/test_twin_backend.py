@@ -47,7 +47,7 @@ def test_scripted_policy_face(robot):
     assert (p.name, p.action_dim, p.horizon, p.supports_guidance, p.image_size) == (
         "scripted",
         14,
-        8,
+        9,  # rows of a chunk (scripted_horizon + 1), as on every policy face
         False,
         None,
     )
