@@ -65,14 +65,15 @@ def policy_config(cfg: TrainConfig) -> policy.PolicyConfig:
 
 def build_model(
     cfg: TrainConfig, pcfg: policy.PolicyConfig, data_stats: dict
-) -> tuple[policy.CoreVLA, dict]:
-    """-> (model, stats). A random init takes the data's stats; a checkpoint keeps its own."""
+) -> tuple[policy.CoreVLA, dict, dict | None]:
+    """-> (model, stats, lineage). A random init takes the data's stats; a checkpoint keeps
+    its own, and `lineage` says what that checkpoint was (for the new one's metadata)."""
     if cfg.init == "random":
         model = policy.build(pcfg, seed=cfg.seed)
         model.set_stats(data_stats)
-        return model, data_stats
+        return model, data_stats, None
     try:
-        src, _ = policy.load_checkpoint(cfg.init)
+        src, src_meta = policy.load_checkpoint(cfg.init)
         if src.cfg.dense and not pcfg.dense:  # the paper's recipe: convert, then train on
             model = policy.dense_to_core(src, pcfg, seed=cfg.seed)
             model.set_stats(src.stats())
@@ -86,7 +87,14 @@ def build_model(
             )
     except policy.PolicyError as e:
         raise UserError(f"init: {e}") from None
-    return model, src.stats()
+    return model, src.stats(), init_lineage(cfg.init, src_meta)
+
+
+def init_lineage(path: str, meta: dict) -> dict:
+    """An init checkpoint's provenance: where it was, how it was trained, on what (and,
+    nested, its own init), so a fine-tuned checkpoint carries its whole recipe."""
+    keep = ("command", "step", "elapsed_s", "device", "data", "init_from")
+    return {"path": str(path), **{k: meta[k] for k in keep if k in meta}}
 
 
 def ema_update(decay: float):
@@ -181,7 +189,9 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool, me
         cfg.action_stream,
     )
     train_ids, val_ids = data.split(cfg.val_episodes)
-    model, stats = build_model(cfg, pcfg, data.stats())
+    model, stats, lineage = build_model(cfg, pcfg, data.stats())
+    if lineage is not None:
+        meta = {**meta, "init_from": lineage}
     model.to(place.device).train()
     ema = (
         AveragedModel(model, multi_avg_fn=ema_update(cfg.ema), use_buffers=True)

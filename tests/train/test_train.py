@@ -158,6 +158,9 @@ def test_the_paper_recipe_dense_then_core_with_ema(dataset, tmp_path):
     core = policy.load(tmp_path / "core" / "final")
     assert not core.config.dense and core.uses_depth
     assert core.meta["train_config"]["init"].endswith("dense/final")
+    lineage = core.meta["init_from"]  # the dense stage's recipe travels with the CoRE one
+    assert lineage["path"].endswith("dense/final") and lineage["step"] == 2
+    assert lineage["command"].startswith("stack train") and lineage["data"] == core.meta["data"]
     # the converted model started from the dense weights, not from a fresh init
     key = "backbone.patch.weight"
     fresh = policy.build(core.config, seed=0).state_dict()[key]
