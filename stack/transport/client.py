@@ -79,7 +79,12 @@ class RemotePolicy:
             payload = encode_request(request_id, obs, int(z_mod), int(seed), guide)
         except (ValueError, KeyError, TypeError) as e:
             raise ValueError(f"cannot send this observation to the policy server: {e}") from None
-        replies = self._session.get(self._key, payload=payload, timeout=self.timeout_s)
+        # One server answers one key: no consolidation (zenoh's default holds a reply back
+        # until the query's end), and express (sent at once, never batched).
+        replies = self._session.get(
+            self._key, payload=payload, timeout=self.timeout_s,
+            consolidation=zenoh.ConsolidationMode.NONE, express=True,
+        )
         try:
             reply = replies.recv()
         except zenoh.ZError:

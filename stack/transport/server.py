@@ -117,8 +117,8 @@ class PolicyServer:
             self._reject("failed", f"policy failed: {type(e).__name__}: {e}")
             query.reply_err(encode_error(f"policy '{self.name}' failed: {type(e).__name__}: {e}"))
             return
-        query.reply(self._infer_key, frame)
-        self._count("served")
+        self._count("served")  # before the reply: a client may look as soon as it has it
+        query.reply(self._infer_key, frame, express=True)  # a chunk is never batched
 
     def _count(self, what: str) -> None:
         with self._lock:
