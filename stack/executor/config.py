@@ -171,7 +171,6 @@ class ExecutorConfig:
         if not math.isfinite(self.ensemble_decay):
             raise ValueError("ensemble_decay must be a finite number")
 
-
     def replan_steps(self, chunk_rows: int | None) -> int:
         """`replan` in steps; "auto" needs the rows of the policy's chunks (H + 1)."""
         if self.replan != "auto":

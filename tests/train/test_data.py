@@ -97,7 +97,8 @@ def test_random_shift_moves_rgb_and_depth_together(dataset):
 def test_state_noise_touches_only_the_state_and_is_seeded(dataset):
     from stack.train.augment import state_noise
 
-    b = open_data(dataset).batch(np.arange(len(open_data(dataset))))
+    data = open_data(dataset)
+    b = data.batch(np.arange(len(data)))
     s = state_noise(b, 0.05, np.random.default_rng(0))
     d = s["state"] - b["state"]
     assert 0.04 < float(d.std()) < 0.06 and abs(float(d.mean())) < 0.01
