@@ -73,33 +73,50 @@ class DepthNoise:
             return self._camera(depth, rng, rgb)
         return self._pseudo(depth, rng)
 
+    def no_reading(
+        self, z: np.ndarray, rng: np.random.Generator, rgb: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Where the camera model returns no reading for the scene depth `z` (bool H x W):
+        out of range, edges, dark surfaces, far pixels, speckle. Training uses it alone to
+        give hole-free (pseudo) depth the holes the deployed sensor will have."""
+        z = np.asarray(z, dtype=np.float32)
+        return self._holes(z, rng, rgb, self._edges(z))
+
     # --- models -------------------------------------------------------------------------
-    def _camera(self, z: np.ndarray, rng: np.random.Generator, rgb) -> np.ndarray:
-        h, w = z.shape
-        valid = (z >= self.min_range) & (z <= self.max_range)
-        # Edges: a large depth range within a 3x3 neighbourhood, relative to the depth.
-        kernel = np.ones((3, 3), np.uint8)
-        local_range = cv2.morphologyEx(z, cv2.MORPH_GRADIENT, kernel)
+    def _edges(self, z: np.ndarray) -> np.ndarray:
+        """A large depth range within a 3x3 neighbourhood, relative to the depth."""
+        local_range = cv2.morphologyEx(z, cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8))
         edge = (local_range > self.edge_jump * np.maximum(z, 1e-3)).astype(np.uint8)
         if self.edge_width > 1:
             edge = cv2.dilate(edge, np.ones((self.edge_width, self.edge_width), np.uint8))
-        edge = edge.astype(bool)
-        u = rng.random((h, w), dtype=np.float32)
-        drop = edge & (u < self.edge_dropout)
+        return edge.astype(bool)
+
+    def _holes(self, z: np.ndarray, rng: np.random.Generator, rgb, edge: np.ndarray) -> np.ndarray:
+        h, w = z.shape
+        holes = (z < self.min_range) | (z > self.max_range)
+        holes |= edge & (rng.random((h, w), dtype=np.float32) < self.edge_dropout)
         if rgb is not None:
             luminance = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2GRAY)
-            drop |= (luminance < self.dark_level) & (rng.random((h, w)) < self.dark_dropout)
+            holes |= (luminance < self.dark_level) & (rng.random((h, w)) < self.dark_dropout)
         p_far = self.far_dropout * np.clip((z / self.max_range - 0.5) * 2.0, 0.0, 1.0)
-        drop |= rng.random((h, w)) < p_far
+        holes |= rng.random((h, w)) < p_far
         if self.speckle_dropout > 0:
             s = max(1, self.speckle_size)
             coarse = rng.random((max(1, h // s), max(1, w // s))) < self.speckle_dropout
-            drop |= cv2.resize(coarse.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST) > 0
+            holes |= (
+                cv2.resize(coarse.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST) > 0
+            )
+        return holes
+
+    def _camera(self, z: np.ndarray, rng: np.random.Generator, rgb) -> np.ndarray:
+        h, w = z.shape
+        edge = self._edges(z)
+        holes = self._holes(z, rng, rgb, edge)
         sigma = self.axial_noise * z * z + np.where(edge, self.edge_noise, 0.0)
         noisy = z + sigma * rng.standard_normal((h, w))
         if self.quantization > 0:
             noisy = np.round(noisy / self.quantization) * self.quantization
-        noisy[~valid | drop] = 0.0
+        noisy[holes] = 0.0
         return noisy.astype(np.float32)
 
     def _pseudo(self, z: np.ndarray, rng: np.random.Generator) -> np.ndarray:

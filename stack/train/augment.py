@@ -10,12 +10,21 @@ clean. A behaviour-cloned policy that sees its exact joints learns to copy them 
 "copycat" shortcut): once closed loop drifts a little off the expert's path it holds
 there, taking the drifted pose for an earlier phase. With a noisy state it has to place
 itself from the cameras, and the clean targets pull it back to the path.
+
+`sensor_holes`: a share of the samples get the deployed depth camera's holes (the twin's
+`camera` noise model: out of range, edges, dark surfaces, speckle) punched into their
+depth. Pseudo-depth has a value everywhere, while the camera reads nothing closer than its
+near limit: on the wrist cameras that is the fingers and the cloth under them, most of the
+frame (DESIGN.md section 13). Depth experts that never saw a hole are misled by them.
 """
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import torch
+
+from twin.depth_noise import DepthNoise
 
 
 def _shift(x: torch.Tensor, dy: int, dx: int) -> torch.Tensor:
@@ -54,3 +63,34 @@ def state_noise(batch: dict, std: float, rng: np.random.Generator) -> dict:
     state = batch["state"]
     noise = torch.from_numpy(rng.normal(0.0, std, size=tuple(state.shape)).astype(np.float32))
     return {**batch, "state": state + noise.to(state.dtype)}
+
+
+def sensor_holes(
+    batch: dict,
+    share: float,
+    rng: np.random.Generator,
+    sensor_px: int = 224,
+    sensor: DepthNoise | None = None,
+) -> dict:
+    """A copy of `batch` where each sample, with probability `share`, has the depth camera's
+    no-reading mask (from its own depth and RGB) set to 0 in every camera's depth. The mask
+    is found at the camera's own resolution `sensor_px` and brought down by nearest
+    neighbour, as deployment letterboxes the camera's frame: an edge hole is a few of the
+    camera's pixels, not of the policy's."""
+    if share <= 0 or "depth" not in batch:
+        return batch
+    sensor = sensor or DepthNoise(model="camera")
+    B = len(batch["state"])
+    chosen = np.flatnonzero(rng.random(B) < share)
+    depth = {c: v.clone() for c, v in batch["depth"].items()}
+    for b in chosen:
+        for c, d in depth.items():
+            z, rgb = d[b].numpy(), batch["images"][c][b].numpy()
+            size = z.shape[::-1]
+            if z.shape[0] != sensor_px:
+                z = cv2.resize(z, (sensor_px, sensor_px), interpolation=cv2.INTER_LINEAR)
+                rgb = cv2.resize(rgb, (sensor_px, sensor_px), interpolation=cv2.INTER_LINEAR)
+            holes = sensor.no_reading(z, rng, rgb).astype(np.uint8)
+            holes = cv2.resize(holes, size, interpolation=cv2.INTER_NEAREST) > 0
+            d[b][torch.from_numpy(holes)] = 0.0
+    return {**batch, "depth": depth}

@@ -26,7 +26,7 @@ from stack import config as stack_config
 from stack.errors import UserError
 from stack.progress import bar
 from stack.train import state as ckpt
-from stack.train.augment import random_shift, state_noise
+from stack.train.augment import random_shift, sensor_holes, state_noise
 from stack.train.config import TrainConfig
 from stack.train.data import BatchOrder, DemoData
 from stack.train.distributed import Place, setup
@@ -308,6 +308,12 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
         )
         batch = state_noise(
             batch, cfg.state_noise, np.random.default_rng([cfg.seed, step, place.rank, 2])
+        )
+        batch = sensor_holes(
+            batch,
+            cfg.sensor_holes,
+            np.random.default_rng([cfg.seed, step, place.rank, 3]),
+            cfg.sensor_px,
         )
         batch = _to(batch, place.device)
         lrs = set_lr(opt, step, cfg)

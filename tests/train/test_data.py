@@ -105,3 +105,26 @@ def test_state_noise_touches_only_the_state_and_is_seeded(dataset):
     assert s["actions"] is b["actions"] and s["images"] is b["images"]  # targets stay clean
     assert torch.equal(state_noise(b, 0.05, np.random.default_rng(0))["state"], s["state"])
     assert state_noise(b, 0.0, np.random.default_rng(0)) is b
+
+
+def test_sensor_holes_punch_the_cameras_holes_into_chosen_samples_only(dataset):
+    from stack.train.augment import sensor_holes
+
+    data = open_data(dataset)
+    b = data.batch(np.arange(len(data)))
+    for c in b["depth"]:  # a hole-free pseudo frame with a near patch: the camera can't see it
+        b["depth"][c] = torch.full_like(b["depth"][c], 0.5)
+        b["depth"][c][:, :4, :4] = 0.03
+    s = sensor_holes(b, 0.5, np.random.default_rng(0), sensor_px=2 * SIZE)
+    hit = (s["depth"]["cam_high"] == 0).any(dim=(1, 2))
+    assert 0 < int(hit.sum()) < len(hit)
+    for c in s["depth"]:
+        holed = (s["depth"][c] == 0).any(dim=(1, 2))
+        assert (s["depth"][c][holed, :4, :4] == 0).all()  # closer than the near limit: no reading
+        assert torch.equal(s["depth"][c][~holed], b["depth"][c][~holed])  # the rest untouched
+        kept = s["depth"][c] > 0
+        assert torch.equal(s["depth"][c][kept], b["depth"][c][kept])  # values never change
+    assert s["images"] is b["images"] and s["state"] is b["state"]
+    again = sensor_holes(b, 0.5, np.random.default_rng(0), sensor_px=2 * SIZE)
+    assert all(torch.equal(again["depth"][c], s["depth"][c]) for c in s["depth"])
+    assert sensor_holes(b, 0.0, np.random.default_rng(0)) is b

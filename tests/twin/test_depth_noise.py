@@ -67,3 +67,10 @@ def test_seeded(model):
     b = n.apply(z, np.random.default_rng(5), rgb)
     c = n.apply(z, np.random.default_rng(6), rgb)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test_no_reading_is_exactly_the_camera_models_holes():
+    z, rgb = _scene()
+    noisy = DepthNoise("camera").apply(z, np.random.default_rng(5), rgb)
+    holes = DepthNoise("camera").no_reading(z, np.random.default_rng(5), rgb)
+    assert holes.dtype == bool and np.array_equal(holes, noisy == 0)
