@@ -7,7 +7,7 @@ builds the per-episode parts (the twin is re-seeded per episode) and runs it.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -86,7 +86,10 @@ def run_one(
     record: bool,
     progress_desc: str | None,
     subscribers: Sequence[Any] = (),
+    wrap_robot: Callable[[Any, int], Any] | None = None,
 ) -> dict[str, Any]:
+    """One episode. `wrap_robot(robot, seed)` may wrap the connected robot (a twin-only
+    tool such as `stack.perturb`); fault injection wraps outside it."""
     from stack.robot_factory import make_backend
 
     cfg = ctx.cfg
@@ -94,6 +97,8 @@ def run_one(
     closers: list[Any] = []
     try:
         robot.connect()
+        if wrap_robot is not None:
+            robot = wrap_robot(robot, seed)
         plan = FaultPlan(ctx.faults, seed=seed, cameras=cfg.robot.cameras)
         sensor_hook = hasattr(robot, "add_fault")
         for injector in plan.camera_injectors() if sensor_hook else []:

@@ -35,6 +35,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _perturbation(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number (rad)") from None
+    if not 0.0 <= value <= 0.2:
+        raise argparse.ArgumentTypeError(f"give a std in rad in [0, 0.2], got {value}")
+    return value
+
+
 def _seed(text: str) -> int:
     try:
         value = int(text)
@@ -144,6 +154,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="keep camera frames every N control steps (actions at every step)",
     )
     p.add_argument("--keep-failed", action="store_true", help="also keep failed episodes")
+    p.add_argument(
+        "--perturb",
+        type=_perturbation,
+        default=0.0,
+        metavar="STD",
+        help="DART: push the arms off the expert's path by a smooth random offset of this "
+        "std (rad) while recording the expert's clean targets (default 0: off)",
+    )
     add_overrides(p)
     p.set_defaults(handler=_demos)
 

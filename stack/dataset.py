@@ -10,6 +10,9 @@
         action     float32 [T, 14]               the command sent at every step (after the executor)
         target     float32 [T, 14]               the expert's blended target (before limits)
 
+With `perturb` > 0 (`stack demos --perturb`) the arms were pushed off the path after the
+executor: `state` and the frames show the drifted arm, `action` and `target` stay clean.
+
 Frames are kept every `stride` control steps (`dataset.json`), actions at every step.
 Training reads `action[k : k + H + 1]` as the chunk for the frame at step k, so a
 dataset trains without re-rendering. Version 1; a loader refuses other versions.
@@ -47,6 +50,7 @@ class DatasetInfo:
     depth_noise: str
     robot: str
     stride: int
+    perturb: float = 0.0  # rad, std of the DART offset on the arms' commands (stack.perturb)
 
     @staticmethod
     def read(root: Path) -> DatasetInfo:

@@ -34,6 +34,7 @@ BAD = [
     (["run", "--robot", "aloha_twin", "--task", "fold", "--fault", "laser:zap@1"], "fault"),
     (["run", "--robot", "aloha_real", "--task", "fold"], "no hardware configured"),
     (["eval", "--task", "fold", "--episodes", "-1"], "at least 1"),
+    (["demos", "--task", "fold", "--episodes", "1", "--out", "d", "--perturb", "1"], "[0, 0.2]"),
     (["bench", "gpu"], "invalid choice"),
     (["review", "nowhere.rrd"], "nowhere.rrd"),
     (["frobnicate"], "invalid choice"),

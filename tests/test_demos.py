@@ -79,3 +79,33 @@ def test_demos_refuse_a_different_dataset_folder(tmp_path, capsys):
     capsys.readouterr()
     assert main([*base, "--image-size", "48"]) == 2
     assert "different dataset" in capsys.readouterr().err
+
+
+def test_perturbed_demos_push_the_arms_and_keep_the_experts_clean_targets(tmp_path):
+    def demos(out, *extra):
+        argv = ["demos", "--task", "fold", "--episodes", "1", "--seed", "3", "--out", str(out),
+                "--image-size", "32", "--workers", "1", "--keep-failed", *extra, *FAST]
+        assert main(argv) == 0
+        return load_episode(complete_episodes(out)[0])
+
+    clean = demos(tmp_path / "clean")
+    pushed = demos(tmp_path / "pushed", "--perturb", "0.1")
+    assert DatasetInfo.read(tmp_path / "pushed").perturb == 0.1
+    np.testing.assert_array_equal(pushed["target"], clean["target"])  # labels: the expert's
+    drift = np.abs(pushed["state"] - clean["state"]).max(axis=0)
+    assert drift[[0, 1, 2, 3, 4, 5, 7, 8, 9, 10, 11, 12]].max() > 1e-3  # the arms moved off
+    assert drift[[6, 13]].max() < 1e-3  # grippers untouched
+
+
+def test_smooth_offset_starts_at_zero_is_smooth_seeded_and_spares_the_grippers():
+    from stack.perturb import SmoothOffset
+
+    off = SmoothOffset(0.05, seed=1, period_s=0.5)
+    ts = np.arange(0.0, 20.0, 0.002)
+    x = np.stack([off(t) for t in ts])
+    assert np.all(x[0] == 0) and np.all(x[:, [6, 13]] == 0)
+    assert 0.03 < x[:, :6].std() < 0.07
+    v = np.diff(x, axis=0) / 0.002
+    assert np.abs(np.diff(v, axis=0)).max() < 0.05  # no velocity jump (C1)
+    np.testing.assert_array_equal(SmoothOffset(0.05, seed=1, period_s=0.5)(7.3), off(7.3))
+    assert not np.array_equal(SmoothOffset(0.05, seed=2, period_s=0.5)(7.3), off(7.3))

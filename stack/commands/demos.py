@@ -4,7 +4,9 @@ The episodes run through the same loop as any policy (executor included), so the
 dataset's actions are commands the robot can follow. Depth is rendered under the
 training noise model (pseudo-depth by default, as the paper trains on Depth-Anything
 depth and deploys on a depth camera). Resumable: seeds already written are skipped.
-Only successful episodes are kept, unless `--keep-failed`.
+Only successful episodes are kept, unless `--keep-failed`. With `--perturb STD` the arms
+are pushed off the expert's path while its clean targets are recorded (DART,
+`stack/perturb.py`).
 """
 
 from __future__ import annotations
@@ -20,16 +22,33 @@ from stack.commands.common import check_writable
 from stack.dataset import FORMAT, VERSION, DatasetInfo, DemoWriter, complete_episodes, episode_dir
 from stack.errors import UserError
 from stack.parallel import run_seeds
+from stack.perturb import PerturbedRobot, SmoothOffset
 from stack.progress import bar
 
 
+def _perturbed(std: float, robot: Any, seed: int) -> PerturbedRobot:
+    return PerturbedRobot(robot, SmoothOffset(std, seed))
+
+
 def demo_episode(
-    root: str, size: int, stride: int, keep_failed: bool, ctx: assemble.RunContext, seed: int
+    root: str,
+    size: int,
+    stride: int,
+    keep_failed: bool,
+    perturb: float,
+    ctx: assemble.RunContext,
+    seed: int,
 ) -> dict[str, Any]:
     cams = list(ctx.cfg.robot.cameras)
     writer = DemoWriter(Path(root), seed, cams, size, stride=stride, keep_failed=keep_failed)
     summary = assemble.run_one(
-        ctx, seed, None, record=False, progress_desc=None, subscribers=[writer]
+        ctx,
+        seed,
+        None,
+        record=False,
+        progress_desc=None,
+        subscribers=[writer],
+        wrap_robot=partial(_perturbed, perturb) if perturb > 0 else None,
     )
     return {
         "seed": seed,
@@ -64,13 +83,14 @@ def demos_command(args: argparse.Namespace) -> int:
         args.depth_noise,
         args.robot,
         args.stride,
+        args.perturb,
     )
     if (root / "dataset.json").exists():
         old = DatasetInfo.read(root)
         if old != info:
             raise UserError(
                 f"{root} holds a different dataset ({old.task}, {old.image_size} px, "
-                f"{old.depth_noise} depth): pick another --out"
+                f"{old.depth_noise} depth, perturb {old.perturb}): pick another --out"
             )
     info.write(root)
 
@@ -80,7 +100,9 @@ def demos_command(args: argparse.Namespace) -> int:
         for s in range(args.seed, args.seed + args.episodes)
         if not (episode_dir(root, s) / "meta.json").exists()
     ]
-    fn = partial(demo_episode, str(root), args.image_size, args.stride, args.keep_failed)
+    fn = partial(
+        demo_episode, str(root), args.image_size, args.stride, args.keep_failed, args.perturb
+    )
     progress = bar(len(seeds), f"demos {ctx.task_name}", "episode")
     kept = failed = 0
     for _seed, r in run_seeds(ctx, kwargs, seeds, fn, args.workers):
@@ -94,6 +116,7 @@ def demos_command(args: argparse.Namespace) -> int:
         f"{root}: {total} episodes ({have} already there, {kept} new, {failed} failed and "
         f"{'kept' if args.keep_failed else 'skipped'}) of {ctx.task_name} at "
         f"{args.image_size} px, {args.depth_noise} depth"
+        + (f", arms perturbed by {args.perturb} rad" if args.perturb else "")
     )
     sys.stdout.flush()
     return 0

@@ -184,6 +184,7 @@ class DemoData:
                     "task": info.task,
                     "prompt": info.prompt,
                     "depth_noise": info.depth_noise,
+                    "perturb": info.perturb,
                     "robot": info.robot,
                     "episodes": len(seeds),
                     "seed_min": seeds[0] if seeds else None,
