@@ -77,8 +77,8 @@ class DepthNoise:
         self, z: np.ndarray, rng: np.random.Generator, rgb: np.ndarray | None = None
     ) -> np.ndarray:
         """Where the camera model returns no reading for the scene depth `z` (bool H x W):
-        out of range, edges, dark surfaces, far pixels, speckle. Training uses it alone to
-        give hole-free (pseudo) depth the holes the deployed sensor will have."""
+        out of range, edges, dark surfaces, far pixels, speckle. On its own it gives
+        hole-free depth (pseudo, rendered) the holes this camera would have."""
         z = np.asarray(z, dtype=np.float32)
         return self._holes(z, rng, rgb, self._edges(z))
 

@@ -93,4 +93,8 @@ def sensor_holes(
             holes = sensor.no_reading(z, rng, rgb).astype(np.uint8)
             holes = cv2.resize(holes, size, interpolation=cv2.INTER_NEAREST) > 0
             d[b][torch.from_numpy(holes)] = 0.0
-    return {**batch, "depth": depth}
+    out = {**batch, "depth": depth}
+    if "depth_valid" in batch:  # a sample left with no reading at all has no depth
+        any_reading = torch.stack([(v != 0).flatten(1).any(1) for v in depth.values()]).any(0)
+        out["depth_valid"] = batch["depth_valid"] & any_reading
+    return out

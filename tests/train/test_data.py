@@ -128,3 +128,7 @@ def test_sensor_holes_punch_the_cameras_holes_into_chosen_samples_only(dataset):
     again = sensor_holes(b, 0.5, np.random.default_rng(0), sensor_px=2 * SIZE)
     assert all(torch.equal(again["depth"][c], s["depth"][c]) for c in s["depth"])
     assert sensor_holes(b, 0.0, np.random.default_rng(0)) is b
+    for c in b["depth"]:  # nothing but near readings: a holed sample has no depth left
+        b["depth"][c] = torch.full_like(b["depth"][c], 0.03)
+    blind = sensor_holes(b, 1.0, np.random.default_rng(0), sensor_px=2 * SIZE)
+    assert not bool(blind["depth_valid"].any()) and bool(b["depth_valid"].all())
