@@ -147,6 +147,7 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
         "success": bool(score.success) if score else False,
         "score": float(score.score) if score else 0.0,
         "subgoals": dict(score.subgoals) if score else {},
+        "measures": dict(score.measures) if score else {},
         "steps": log.steps,
         "sim_time_s": round(log.steps * dt, 4),
         "wall_time_s": round(time.monotonic() - wall0, 3),

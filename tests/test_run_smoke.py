@@ -14,6 +14,7 @@ SUMMARY_KEYS = {
     "success",
     "score",
     "subgoals",
+    "measures",
     "steps",
     "sim_time_s",
     "wall_time_s",
@@ -50,6 +51,8 @@ def test_run_writes_summary_and_recording(task, tmp_path, capsys):
     assert summary["task"] == task and summary["seed"] == 3
     assert summary["steps"] == 25 and summary["limit_violations"] == 0
     assert summary["policy"] == "scripted" and "no trained checkpoint" in summary["policy_note"]
+    if task == "fold":  # the rubric's measurements say how far from a fold it ended
+        assert summary["measures"]["area_ratio"] > 0.9 and summary["measures"]["held"] == 0.0
     assert (episode / "episode.rrd").stat().st_size > 0
     table = capsys.readouterr().out
     assert episode.name in table and "success" in table

@@ -106,6 +106,7 @@ def summarize(
                 "success": e["success"],
                 "score": e["score"],
                 "subgoals": e["subgoals"],
+                "measures": e["measures"],
                 "steps": e["steps"],
                 "safety_events": len(e["safety_events"]),
                 "limit_violations": e["limit_violations"],

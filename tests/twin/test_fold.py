@@ -184,6 +184,10 @@ def test_world_scores_constructed_states(fold_world):
     task.update(m, d)
     score = w.score()
     assert score.success and score.score == 100, task.scorer.measures
+    # the score carries what the rubric measured, so a failed episode's summary says why
+    ms = score.measures
+    assert ms["corner_dist"] < 1e-6 and ms["held"] == 0.0 and ms["layered"] == 1.0
+    assert ms["align_tol"] == pytest.approx(0.15 * 0.20) and 0.35 <= ms["area_ratio"] <= 0.65
 
 
 def test_same_seed_same_cloth_and_seeds_differ():

@@ -18,6 +18,8 @@ class TaskScore:
     score: float  # 0..100, the paper's rubric
     subgoals: dict[str, bool] = field(default_factory=dict)
     success: bool = False  # full score
+    # what the rubric last measured (lengths in metres), so a failed episode says why
+    measures: dict[str, float] = field(default_factory=dict)
 
 
 class Expert(Protocol):
