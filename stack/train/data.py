@@ -2,7 +2,9 @@
 
 A sample is one stored frame at control step k and the chunk `action[k : k + H + 1]`
 that followed it, padded at the episode's end by repeating the last action (the robot
-holds still; zeros would decode to a jump toward the dataset mean). Images stay uint8
+holds still; zeros would decode to a jump toward the dataset mean). With `pause_speed`
+the expert's pauses are cut from the action timeline first (`moving_steps`), so a frame's
+chunk is the next H + 1 commands that move. Images stay uint8
 (the policy normalizes them); depth goes from millimetres to metres, 0 = no reading.
 Every episode is checked when opened, so a broken dataset fails before training
 starts, with one line naming the episode and the fix.
@@ -35,13 +37,31 @@ class Episode:
     depth: np.ndarray  # uint16 [F, n_cams, S, S] millimetres (memory-mapped)
     state: np.ndarray  # float32 [F, state_dim]
     actions: np.ndarray  # float32 [T, action_dim]: the chosen action stream
+    moving: np.ndarray  # int [M]: the steps whose command moves (all steps without cuts)
+
+
+def moving_steps(actions: np.ndarray, max_step: float) -> np.ndarray:
+    """The steps whose command differs from the one before by at least `max_step` in some
+    joint (step 0 always counts); `max_step` 0 keeps every step.
+
+    Why cut pauses: a policy sees one frame, and the frames of a pause (the expert waiting
+    a fixed time, or easing into a pose at the end of a min-jerk segment) look alike, while
+    their chunks say "act in 0.1 s" through "act in 0.8 s". Deployed, such a policy settles
+    into the pose and keeps predicting the act for the chunk's far end, which a receding
+    horizon never executes. Cut the pause and every frame of it says "act now" (OpenVLA
+    drops its datasets' no-op actions for the same reason).
+    """
+    if max_step <= 0.0:
+        return np.arange(len(actions))
+    moved = np.abs(np.diff(actions, axis=0)).max(axis=1) >= max_step
+    return np.flatnonzero(np.concatenate([[True], moved]))
 
 
 def _fix(path: Path) -> str:
     return f"delete {path} and re-run `stack demos` with the same --out (it resumes)"
 
 
-def _open_episode(path: Path, info: DatasetInfo, stream: str) -> Episode:
+def _open_episode(path: Path, info: DatasetInfo, stream: str, pause_speed: float) -> Episode:
     try:
         raw = load_episode(path, mmap=True)
     except (OSError, ValueError, json.JSONDecodeError, UnicodeDecodeError) as e:
@@ -70,6 +90,7 @@ def _open_episode(path: Path, info: DatasetInfo, stream: str) -> Episode:
     if steps.min() < 0 or steps.max() >= len(actions):
         raise UserError(f"episode {path}: frame steps run past its actions: {_fix(path)}")
     seed = int(raw["meta"].get("seed", -1))
+    actions = actions.astype(np.float32)
     return Episode(
         path,
         seed,
@@ -78,7 +99,8 @@ def _open_episode(path: Path, info: DatasetInfo, stream: str) -> Episode:
         raw["rgb"],
         raw["depth"],
         state.astype(np.float32),
-        actions.astype(np.float32),
+        actions,
+        moving_steps(actions, pause_speed / info.fps),
     )
 
 
@@ -95,7 +117,10 @@ class DemoData:
         action_dim: int,
         use_depth: bool,
         stream: str = "action",
+        pause_speed: float = 0.0,
     ) -> None:
+        """`pause_speed` (rad/s, gripper units/s): commands changing slower count as a
+        pause and are cut from the chunks (`moving_steps`); 0 keeps them."""
         if stream not in ("action", "target"):
             raise UserError(f"action stream '{stream}' is not one of action, target")
         self.cameras, self.horizon, self.use_depth = tuple(cameras), horizon, use_depth
@@ -114,7 +139,7 @@ class DemoData:
                     f"{root} holds no complete episode: run `stack demos --out {root}` first"
                 )
             for p in paths:
-                ep = _open_episode(p, info, stream)
+                ep = _open_episode(p, info, stream, pause_speed)
                 if ep.state.shape[1] != state_dim or ep.actions.shape[1] != action_dim:
                     raise UserError(
                         f"episode {p} has {ep.state.shape[1]}-d state / {ep.actions.shape[1]}-d "
@@ -197,7 +222,10 @@ class DemoData:
     # ---- samples
     def chunk(self, ep: Episode, frame: int) -> np.ndarray:
         k, H = int(ep.frame_step[frame]), self.horizon
-        a = ep.actions[k : k + H]
+        first = int(np.searchsorted(ep.moving, k))  # a frame in a pause: what comes after it
+        a = ep.actions[ep.moving[first : first + H]]
+        if len(a) == 0:  # in the pause that ends the episode: hold
+            a = ep.actions[k : k + 1]
         if len(a) < H:  # past the episode's end the robot holds its last command
             a = np.concatenate([a, np.repeat(a[-1:], H - len(a), axis=0)])
         return a

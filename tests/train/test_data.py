@@ -8,7 +8,7 @@ import torch
 
 from stack.dataset import complete_episodes, load_episode
 from stack.errors import UserError
-from stack.train.data import STD_FLOOR, BatchOrder, DemoData, seed_ranges
+from stack.train.data import STD_FLOOR, BatchOrder, DemoData, Episode, moving_steps, seed_ranges
 from tests.train.conftest import CAMERAS, SIZE, STEPS, STRIDE
 
 
@@ -26,6 +26,36 @@ def test_chunk_follows_the_frame_and_repeats_the_last_action(dataset):
     last = data.batch(np.array([STEPS // STRIDE - 1]))["actions"][0].numpy()  # step 22 of 24
     np.testing.assert_array_equal(last[:2], ep["action"][22:24])
     np.testing.assert_array_equal(last[2:], np.repeat(ep["action"][-1:], 4, axis=0))
+
+
+def test_pauses_are_cut_from_the_chunks(dataset):
+    """A frame in the expert's pause is labelled with what follows the pause, at once."""
+    a = np.zeros((14, 14), dtype=np.float32)
+    a[:12, 0] = [0.0, 0.1, 0.2, 0.3, 0.3, 0.3, 0.3, 0.3, 0.4, 0.5, 0.6, 0.7]  # paused 4..7
+    a[12:, 0] = 0.7  # and still at the end
+    a[:4, 13] = 1.0 - 0.01 * np.arange(4)  # a gripper creeping slower than the threshold
+    a[4:, 13] = 0.97
+    moving = moving_steps(a, 0.05)
+    np.testing.assert_array_equal(moving, [0, 1, 2, 3, 8, 9, 10, 11])
+    np.testing.assert_array_equal(moving_steps(a, 0.0), np.arange(14))  # 0 = keep all
+
+    data = open_data(dataset, horizon=4)
+    steps = np.array([3, 5, 10, 13], dtype=np.int32)
+    ep = Episode(dataset, 0, "p", steps, None, None, np.zeros((4, 14), np.float32), a, moving)
+    chunks = [data.chunk(ep, f)[:, 0].tolist() for f in range(4)]
+    assert chunks[0] == pytest.approx([0.3, 0.4, 0.5, 0.6])  # the pause is gone
+    assert chunks[1] == pytest.approx([0.4, 0.5, 0.6, 0.7])  # in the pause: act now
+    assert chunks[2] == pytest.approx([0.6, 0.7, 0.7, 0.7])  # then the last one, held
+    assert chunks[3] == pytest.approx([0.7] * 4)  # in the final pause: hold
+    # from the trainer: pause_speed is per second, the cut per step of the dataset's fps
+    whole = open_data(dataset).episodes[0]
+    speed = float(np.median(np.abs(np.diff(whole.actions, axis=0)).max(1))) * 50.0
+    cut = DemoData([dataset], tuple(CAMERAS), SIZE, 6, 14, 14, True, pause_speed=speed)
+    fps = cut.infos[0].fps
+    e = cut.episodes[0]
+    np.testing.assert_array_equal(e.moving, moving_steps(e.actions, speed / fps))
+    assert 1 < len(e.moving) < len(e.actions)
+    assert len(cut) == len(open_data(dataset))  # every frame stays a sample
 
 
 def test_images_stay_uint8_and_depth_is_metres_with_holes(dataset):
