@@ -37,23 +37,34 @@ class Episode:
     depth: np.ndarray  # uint16 [F, n_cams, S, S] millimetres (memory-mapped)
     state: np.ndarray  # float32 [F, state_dim]
     actions: np.ndarray  # float32 [T, action_dim]: the chosen action stream
-    moving: np.ndarray  # int [M]: the steps whose command moves (all steps without cuts)
+    moving: np.ndarray  # int [M]: the steps that are not a pause (all of them without cuts)
 
 
-def moving_steps(actions: np.ndarray, max_step: float) -> np.ndarray:
-    """The steps whose command differs from the one before by at least `max_step` in some
-    joint (step 0 always counts); `max_step` 0 keeps every step.
+def moving_steps(
+    actions: np.ndarray, frame_step: np.ndarray, state: np.ndarray, speed: float, fps: float
+) -> np.ndarray:
+    """The steps that are not a pause: step 0, and every step where the command or the
+    measured robot moves at `speed` or faster in some joint (rad/s, gripper units/s; the
+    state between the stored frames around the step); `speed` 0 keeps every step.
 
     Why cut pauses: a policy sees one frame, and the frames of a pause (the expert waiting
     a fixed time, or easing into a pose at the end of a min-jerk segment) look alike, while
     their chunks say "act in 0.1 s" through "act in 0.8 s". Deployed, such a policy settles
     into the pose and keeps predicting the act for the chunk's far end, which a receding
     horizon never executes. Cut the pause and every frame of it says "act now" (OpenVLA
-    drops its datasets' no-op actions for the same reason).
+    drops its datasets' no-op actions for the same reason). A still command while the
+    robot still moves is a real wait (the gripper closing on the cloth before the lift),
+    and stays.
     """
-    if max_step <= 0.0:
+    if speed <= 0.0:
         return np.arange(len(actions))
-    moved = np.abs(np.diff(actions, axis=0)).max(axis=1) >= max_step
+    command = np.abs(np.diff(actions, axis=0)).max(axis=1) * fps >= speed
+    gaps = np.maximum(np.diff(frame_step), 1)
+    robot = np.abs(np.diff(state, axis=0)).max(axis=1) * fps / gaps >= speed  # per frame gap
+    # step k (k >= 1) lies in the frame gap that starts at the last frame at or before it
+    gap = np.clip(np.searchsorted(frame_step, np.arange(1, len(actions)), "right") - 1,
+                  0, max(len(robot) - 1, 0))
+    moved = command | (robot[gap] if len(robot) else False)
     return np.flatnonzero(np.concatenate([[True], moved]))
 
 
@@ -100,7 +111,7 @@ def _open_episode(path: Path, info: DatasetInfo, stream: str, pause_speed: float
         raw["depth"],
         state.astype(np.float32),
         actions,
-        moving_steps(actions, pause_speed / info.fps),
+        moving_steps(actions, steps, state, pause_speed, info.fps),
     )
 
 
@@ -119,8 +130,9 @@ class DemoData:
         stream: str = "action",
         pause_speed: float = 0.0,
     ) -> None:
-        """`pause_speed` (rad/s, gripper units/s): commands changing slower count as a
-        pause and are cut from the chunks (`moving_steps`); 0 keeps them."""
+        """`pause_speed` (rad/s, gripper units/s): where the command and the robot both
+        move slower, the expert pauses; pauses are cut from the chunks (`moving_steps`);
+        0 keeps them."""
         if stream not in ("action", "target"):
             raise UserError(f"action stream '{stream}' is not one of action, target")
         self.cameras, self.horizon, self.use_depth = tuple(cameras), horizon, use_depth

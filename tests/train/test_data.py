@@ -35,9 +35,17 @@ def test_pauses_are_cut_from_the_chunks(dataset):
     a[12:, 0] = 0.7  # and still at the end
     a[:4, 13] = 1.0 - 0.01 * np.arange(4)  # a gripper creeping slower than the threshold
     a[4:, 13] = 0.97
-    moving = moving_steps(a, 0.05)
+    frames, still = np.arange(0, 14, 2), np.zeros((7, 14), np.float32)
+    moving = moving_steps(a, frames, still, speed=2.5, fps=50.0)  # 0.05 per step
     np.testing.assert_array_equal(moving, [0, 1, 2, 3, 8, 9, 10, 11])
-    np.testing.assert_array_equal(moving_steps(a, 0.0), np.arange(14))  # 0 = keep all
+    np.testing.assert_array_equal(moving_steps(a, frames, still, 0.0, 50.0), np.arange(14))
+    # a still command while the robot still moves (a gripper closing, frames at steps 4 and
+    # 6) is a wait, not a pause: those steps stay
+    closing = still.copy()
+    closing[3:, 6] = 0.5
+    np.testing.assert_array_equal(
+        moving_steps(a, frames, closing, 2.5, 50.0), [0, 1, 2, 3, 4, 5, 8, 9, 10, 11]
+    )
 
     data = open_data(dataset, horizon=4)
     steps = np.array([3, 5, 10, 13], dtype=np.int32)
@@ -53,7 +61,9 @@ def test_pauses_are_cut_from_the_chunks(dataset):
     cut = DemoData([dataset], tuple(CAMERAS), SIZE, 6, 14, 14, True, pause_speed=speed)
     fps = cut.infos[0].fps
     e = cut.episodes[0]
-    np.testing.assert_array_equal(e.moving, moving_steps(e.actions, speed / fps))
+    np.testing.assert_array_equal(
+        e.moving, moving_steps(e.actions, e.frame_step, e.state, speed, fps)
+    )
     assert 1 < len(e.moving) < len(e.actions)
     assert len(cut) == len(open_data(dataset))  # every frame stays a sample
 
