@@ -40,7 +40,7 @@ class TrainConfig:
     state_noise: float = 0.0  # std of Gaussian noise on the state input (rad); 0 = off
     sensor_holes: float = 0.0  # share of samples given the depth camera's holes; 0 = off
     sensor_px: int = 224  # the depth camera's frame size, where its holes are drawn
-    pause_speed: float = 0.0  # rad/s: slower commands are a pause, cut from the chunks; 0 = off
+    creep_speed: float = 0.0  # rad/s: commands creeping slower are cut from the chunks; 0 = off
     seed: int = 0
     device: str = "auto"  # auto | cpu | cuda | cuda:N
     threads: int = 0  # torch intra-op threads on CPU; 0 = torch's default
@@ -74,7 +74,7 @@ class TrainConfig:
         need(self.augment_shift >= 0, "augment_shift must be >= 0 (pixels; 0 = off)")
         need(self.state_noise >= 0.0, "state_noise must be >= 0 (rad; 0 = off)")
         need(0.0 <= self.sensor_holes <= 1.0, "sensor_holes must be a share in [0, 1]")
-        need(self.pause_speed >= 0.0, "pause_speed must be >= 0 (rad/s; 0 = off)")
+        need(self.creep_speed >= 0.0, "creep_speed must be >= 0 (rad/s; 0 = off)")
         need(self.sensor_px >= 8, "sensor_px must be >= 8 (the depth camera's frame size)")
         need(self.val_episodes >= 0, "val_episodes must be >= 0")
         need(

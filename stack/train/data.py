@@ -2,10 +2,11 @@
 
 A sample is one stored frame at control step k and the chunk `action[k : k + H + 1]`
 that followed it, padded at the episode's end by repeating the last action (the robot
-holds still; zeros would decode to a jump toward the dataset mean). With `pause_speed`
-the expert's pauses are cut from the action timeline first (`moving_steps`), so a frame's
-chunk is the next H + 1 commands that move. Images stay uint8
-(the policy normalizes them); depth goes from millimetres to metres, 0 = no reading.
+holds still; zeros would decode to a jump toward the dataset mean). With `creep_speed`
+the steps where the expert's command creeps are cut from the action timeline first
+(`moving_steps`), so a frame's chunk is the next H + 1 commands that stand or move.
+Images stay uint8 (the policy normalizes them); depth goes from millimetres to metres,
+0 = no reading.
 Every episode is checked when opened, so a broken dataset fails before training
 starts, with one line naming the episode and the fix.
 """
@@ -25,6 +26,7 @@ from stack.errors import UserError
 # A joint the demonstrations barely move must not amplify sensor noise into huge
 # normalized inputs: standard deviations are floored (rad, or gripper units).
 STD_FLOOR = 0.01
+STILL = 1e-6  # rad/s: a command moving slower than this stands still (the expert waits)
 
 
 @dataclass
@@ -37,42 +39,34 @@ class Episode:
     depth: np.ndarray  # uint16 [F, n_cams, S, S] millimetres (memory-mapped)
     state: np.ndarray  # float32 [F, state_dim]
     actions: np.ndarray  # float32 [T, action_dim]: the chosen action stream
-    moving: np.ndarray  # int [M]: the steps that are not a pause (all of them without cuts)
+    moving: np.ndarray  # int [M]: the steps the chunks keep (all of them without cuts)
 
 
-def moving_steps(
-    actions: np.ndarray, frame_step: np.ndarray, state: np.ndarray, speed: float, fps: float
-) -> np.ndarray:
-    """The steps that are not a pause: step 0, and every step where the command or the
-    measured robot moves at `speed` or faster in some joint (rad/s, gripper units/s; the
-    state between the stored frames around the step); `speed` 0 keeps every step.
+def moving_steps(actions: np.ndarray, speed: float, fps: float) -> np.ndarray:
+    """The steps the chunks keep: all but those where the command creeps, moving but slower
+    than `speed` in every joint (rad/s, gripper units/s); `speed` 0 keeps every step.
 
-    Why cut pauses: a policy sees one frame, and the frames of a pause (the expert waiting
-    a fixed time, or easing into a pose at the end of a min-jerk segment) look alike, while
-    their chunks say "act in 0.1 s" through "act in 0.8 s". Deployed, such a policy settles
-    into the pose and keeps predicting the act for the chunk's far end, which a receding
-    horizon never executes. Cut the pause and every frame of it says "act now" (OpenVLA
-    drops its datasets' no-op actions for the same reason). A still command while the
-    robot still moves is a real wait (the gripper closing on the cloth before the lift),
-    and stays.
+    Why: a min-jerk segment spends its last tenth of the time on a thousandth of the path,
+    so the frames of its end look like the arrival while their chunks say "act in 0.1 s"
+    through "act in 0.5 s". Deployed, a policy eases into the pose and keeps predicting
+    the next act (the fold's release) for the far end of its chunk, which a receding
+    horizon never executes. Cut the creep and those frames say what the arrival says.
+    An exact stop is the expert's deliberate wait (for the gripper to close, the cloth to
+    settle) and stays: cut, the policy lifted before its grip held and let go before the
+    cloth lay (docs/training.md).
     """
     if speed <= 0.0:
         return np.arange(len(actions))
-    command = np.abs(np.diff(actions, axis=0)).max(axis=1) * fps >= speed
-    gaps = np.maximum(np.diff(frame_step), 1)
-    robot = np.abs(np.diff(state, axis=0)).max(axis=1) * fps / gaps >= speed  # per frame gap
-    # step k (k >= 1) lies in the frame gap that starts at the last frame at or before it
-    gap = np.clip(np.searchsorted(frame_step, np.arange(1, len(actions)), "right") - 1,
-                  0, max(len(robot) - 1, 0))
-    moved = command | (robot[gap] if len(robot) else False)
-    return np.flatnonzero(np.concatenate([[True], moved]))
+    per_s = np.abs(np.diff(actions, axis=0)).max(axis=1) * fps
+    creeping = (per_s > STILL) & (per_s < speed)
+    return np.flatnonzero(np.concatenate([[True], ~creeping]))
 
 
 def _fix(path: Path) -> str:
     return f"delete {path} and re-run `stack demos` with the same --out (it resumes)"
 
 
-def _open_episode(path: Path, info: DatasetInfo, stream: str, pause_speed: float) -> Episode:
+def _open_episode(path: Path, info: DatasetInfo, stream: str, creep_speed: float) -> Episode:
     try:
         raw = load_episode(path, mmap=True)
     except (OSError, ValueError, json.JSONDecodeError, UnicodeDecodeError) as e:
@@ -111,7 +105,7 @@ def _open_episode(path: Path, info: DatasetInfo, stream: str, pause_speed: float
         raw["depth"],
         state.astype(np.float32),
         actions,
-        moving_steps(actions, steps, state, pause_speed, info.fps),
+        moving_steps(actions, creep_speed, info.fps),
     )
 
 
@@ -128,11 +122,10 @@ class DemoData:
         action_dim: int,
         use_depth: bool,
         stream: str = "action",
-        pause_speed: float = 0.0,
+        creep_speed: float = 0.0,
     ) -> None:
-        """`pause_speed` (rad/s, gripper units/s): where the command and the robot both
-        move slower, the expert pauses; pauses are cut from the chunks (`moving_steps`);
-        0 keeps them."""
+        """`creep_speed` (rad/s, gripper units/s): commands that move slower are cut
+        from the chunks (`moving_steps`); 0 keeps them."""
         if stream not in ("action", "target"):
             raise UserError(f"action stream '{stream}' is not one of action, target")
         self.cameras, self.horizon, self.use_depth = tuple(cameras), horizon, use_depth
@@ -151,7 +144,7 @@ class DemoData:
                     f"{root} holds no complete episode: run `stack demos --out {root}` first"
                 )
             for p in paths:
-                ep = _open_episode(p, info, stream, pause_speed)
+                ep = _open_episode(p, info, stream, creep_speed)
                 if ep.state.shape[1] != state_dim or ep.actions.shape[1] != action_dim:
                     raise UserError(
                         f"episode {p} has {ep.state.shape[1]}-d state / {ep.actions.shape[1]}-d "
@@ -234,9 +227,9 @@ class DemoData:
     # ---- samples
     def chunk(self, ep: Episode, frame: int) -> np.ndarray:
         k, H = int(ep.frame_step[frame]), self.horizon
-        first = int(np.searchsorted(ep.moving, k))  # a frame in a pause: what comes after it
+        first = int(np.searchsorted(ep.moving, k))  # a frame in a cut: what comes after it
         a = ep.actions[ep.moving[first : first + H]]
-        if len(a) == 0:  # in the pause that ends the episode: hold
+        if len(a) == 0:  # in a creep that ends the episode: hold
             a = ep.actions[k : k + 1]
         if len(a) < H:  # past the episode's end the robot holds its last command
             a = np.concatenate([a, np.repeat(a[-1:], H - len(a), axis=0)])

@@ -187,7 +187,7 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool, me
         pcfg.action_dim,
         pcfg.uses_depth,
         cfg.action_stream,
-        cfg.pause_speed,
+        cfg.creep_speed,
     )
     train_ids, val_ids = data.split(cfg.val_episodes)
     model, stats, lineage = build_model(cfg, pcfg, data.stats())

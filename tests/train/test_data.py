@@ -28,42 +28,33 @@ def test_chunk_follows_the_frame_and_repeats_the_last_action(dataset):
     np.testing.assert_array_equal(last[2:], np.repeat(ep["action"][-1:], 4, axis=0))
 
 
-def test_pauses_are_cut_from_the_chunks(dataset):
-    """A frame in the expert's pause is labelled with what follows the pause, at once."""
-    a = np.zeros((14, 14), dtype=np.float32)
-    a[:12, 0] = [0.0, 0.1, 0.2, 0.3, 0.3, 0.3, 0.3, 0.3, 0.4, 0.5, 0.6, 0.7]  # paused 4..7
-    a[12:, 0] = 0.7  # and still at the end
-    a[:4, 13] = 1.0 - 0.01 * np.arange(4)  # a gripper creeping slower than the threshold
+def test_creeping_commands_are_cut_from_the_chunks(dataset):
+    """A frame where the expert eases into a pose is labelled with what follows the ease;
+    an exact stop is a wait and stays."""
+    a = np.zeros((16, 14), dtype=np.float32)
+    # moving 0.1 per step, creeping 0.001 per step at 3..6, standing still at 7..9, moving
+    a[:12, 0] = [0.0, 0.1, 0.2, 0.201, 0.202, 0.203, 0.204, 0.204, 0.204, 0.204, 0.3, 0.4]
+    a[12:, 0] = 0.4  # and still at the end
+    a[:4, 13] = 1.0 - 0.01 * np.arange(4)  # a gripper creeping
     a[4:, 13] = 0.97
-    frames, still = np.arange(0, 14, 2), np.zeros((7, 14), np.float32)
-    moving = moving_steps(a, frames, still, speed=2.5, fps=50.0)  # 0.05 per step
-    np.testing.assert_array_equal(moving, [0, 1, 2, 3, 8, 9, 10, 11])
-    np.testing.assert_array_equal(moving_steps(a, frames, still, 0.0, 50.0), np.arange(14))
-    # a still command while the robot still moves (a gripper closing, frames at steps 4 and
-    # 6) is a wait, not a pause: those steps stay
-    closing = still.copy()
-    closing[3:, 6] = 0.5
-    np.testing.assert_array_equal(
-        moving_steps(a, frames, closing, 2.5, 50.0), [0, 1, 2, 3, 4, 5, 8, 9, 10, 11]
-    )
+    moving = moving_steps(a, speed=2.5, fps=50.0)  # 0.05 per step
+    np.testing.assert_array_equal(moving, [0, 1, 2, 7, 8, 9, 10, 11, 12, 13, 14, 15])
+    np.testing.assert_array_equal(moving_steps(a, 0.0, 50.0), np.arange(16))  # 0 = keep all
 
     data = open_data(dataset, horizon=4)
-    steps = np.array([3, 5, 10, 13], dtype=np.int32)
+    steps = np.array([2, 4, 8, 14], dtype=np.int32)
     ep = Episode(dataset, 0, "p", steps, None, None, np.zeros((4, 14), np.float32), a, moving)
     chunks = [data.chunk(ep, f)[:, 0].tolist() for f in range(4)]
-    assert chunks[0] == pytest.approx([0.3, 0.4, 0.5, 0.6])  # the pause is gone
-    assert chunks[1] == pytest.approx([0.4, 0.5, 0.6, 0.7])  # in the pause: act now
-    assert chunks[2] == pytest.approx([0.6, 0.7, 0.7, 0.7])  # then the last one, held
-    assert chunks[3] == pytest.approx([0.7] * 4)  # in the final pause: hold
-    # from the trainer: pause_speed is per second, the cut per step of the dataset's fps
+    assert chunks[0] == pytest.approx([0.2, 0.204, 0.204, 0.204])  # the creep is gone
+    assert chunks[1] == pytest.approx([0.204, 0.204, 0.204, 0.3])  # in it: the arrival's wait
+    assert chunks[2] == pytest.approx([0.204, 0.204, 0.3, 0.4])  # the wait stays
+    assert chunks[3] == pytest.approx([0.4, 0.4, 0.4, 0.4])  # the end holds
+    # from the trainer: creep_speed is per second, the cut per step of the dataset's fps
     whole = open_data(dataset).episodes[0]
     speed = float(np.median(np.abs(np.diff(whole.actions, axis=0)).max(1))) * 50.0
-    cut = DemoData([dataset], tuple(CAMERAS), SIZE, 6, 14, 14, True, pause_speed=speed)
-    fps = cut.infos[0].fps
+    cut = DemoData([dataset], tuple(CAMERAS), SIZE, 6, 14, 14, True, creep_speed=speed)
     e = cut.episodes[0]
-    np.testing.assert_array_equal(
-        e.moving, moving_steps(e.actions, e.frame_step, e.state, speed, fps)
-    )
+    np.testing.assert_array_equal(e.moving, moving_steps(e.actions, speed, cut.infos[0].fps))
     assert 1 < len(e.moving) < len(e.actions)
     assert len(cut) == len(open_data(dataset))  # every frame stays a sample
 
