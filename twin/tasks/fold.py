@@ -170,15 +170,7 @@ class FoldTask(Task):
     def score(self) -> TaskScore:
         score = self.scorer.score
         m = self.scorer.measures
-        measures = {} if m is None else {
-            "corner_dist": round(max(m.corner_dist), 4),
-            "pair_dist_mean": round(m.pair_dist_mean, 4),
-            "align_tol": round(m.align_tol, 4),
-            "area_ratio": round(m.area_ratio, 3),
-            "layered": round(m.layered, 3),
-            "max_speed": round(m.max_speed, 4),
-            "held": float(m.held),
-        }
+        measures = {} if m is None else m.summary()
         return TaskScore(score, self.scorer.subgoals, score >= 100.0, measures)
 
     def place(self, data: mujoco.MjData, vertices: np.ndarray) -> None:

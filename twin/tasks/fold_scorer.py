@@ -84,6 +84,18 @@ class FoldMeasures:
     def aligned(self) -> bool:
         return max(self.corner_dist) <= self.align_tol and self.pair_dist_mean <= self.align_tol
 
+    def summary(self) -> dict[str, float]:
+        """Flat and rounded, for an episode's summary: the worst corner, sub-mm lengths."""
+        return {
+            "corner_dist": round(max(self.corner_dist), 4),
+            "pair_dist_mean": round(self.pair_dist_mean, 4),
+            "align_tol": round(self.align_tol, 4),
+            "area_ratio": round(self.area_ratio, 3),
+            "layered": round(self.layered, 3),
+            "max_speed": round(self.max_speed, 4),
+            "held": float(self.held),
+        }
+
 
 @dataclass
 class FoldScorer:
