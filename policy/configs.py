@@ -62,6 +62,9 @@ class PolicyConfig:
     lambda_sel: float = 0.01
     lambda_moe: float = 0.01
     euler_steps: int = 4
+    # The chunk is the mean of this many flow samples (one encode, a batch of noises): a
+    # draw's spread is about twice its mean's error, and placing a cloth needs millimetres.
+    samples: int = 1
     seed: int = 0
     notes: str = ""
 
@@ -139,8 +142,8 @@ def validate(cfg: PolicyConfig, where: str = "policy config") -> None:
     need(len(cfg.cameras) >= 1 and len(set(cfg.cameras)) == len(cfg.cameras),
          "cameras must be a non-empty list of distinct names")
     need(all(x > 0 for x in (cfg.horizon, cfg.state_dim, cfg.action_dim, cfg.dit_layers,
-                             cfg.euler_steps, cfg.max_text_tokens, cfg.ffn_hidden)),
-         "sizes (horizon, dims, layers, euler_steps, ...) must be positive")
+                             cfg.euler_steps, cfg.samples, cfg.max_text_tokens, cfg.ffn_hidden)),
+         "sizes (horizon, dims, layers, euler_steps, samples, ...) must be positive")
     need(0.0 <= cfg.p_drop < 1.0, "p_drop must be in [0, 1)")
     if not cfg.dense:
         need(cfg.n_general >= 1, "a CoRE config needs n_general >= 1")

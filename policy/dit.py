@@ -6,6 +6,7 @@ the decoder D maps the final action tokens to the velocity.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import torch
@@ -22,6 +23,22 @@ def time_features(tau: torch.Tensor, dim: int) -> torch.Tensor:
     freqs = torch.exp(-math.log(1000.0) * torch.arange(half, device=tau.device) / half)
     ang = 1000.0 * tau[:, None] * freqs[None]  # tau scaled as DiT timesteps (0..1000)
     return torch.cat([ang.sin(), ang.cos()], dim=-1)
+
+
+def repeat_prep(prep: dict, n: int) -> dict:
+    """A batch-1 condition (`ActionDiT.prepare`, plus any tensors the model adds) for n
+    samples: views, no copies; the K/V cache is shared by every draw."""
+
+    def rep(t):
+        return None if t is None else t.expand(n, *t.shape[1:])
+
+    out = {k: rep(v) if isinstance(v, torch.Tensor) else v for k, v in prep.items()}
+    out["layers"] = [
+        dataclasses.replace(c, kv=(rep(c.kv[0]), rep(c.kv[1])), mask=rep(c.mask),
+                            sel_bias=rep(c.sel_bias), route_bias=rep(c.route_bias))
+        for c in prep["layers"]
+    ]
+    return out
 
 
 class ActionEncoder(nn.Module):

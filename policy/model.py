@@ -13,7 +13,7 @@ from policy.backbone import TinyVL, VLOutput
 from policy.configs import PolicyConfig
 from policy.core import Routing
 from policy.depth import DepthEncoder
-from policy.dit import ActionDiT
+from policy.dit import ActionDiT, repeat_prep
 from policy.losses import load_balance_loss, selection_loss
 from policy.sampler import euler, guided_euler
 
@@ -168,7 +168,12 @@ class CoreVLA(nn.Module):
     @torch.no_grad()
     def sample(self, prep: dict, noise: torch.Tensor, guide: dict | None = None
                ) -> tuple[torch.Tensor, list[Routing]]:
-        """Euler from x_0 = noise to x_1 (normalized); guide: normalized target + weights."""
+        """Euler from x_0 = noise to x_1 (normalized); guide: normalized target + weights.
+
+        A batch-1 `prep` serves a batch of N noises (N draws for one observation)."""
+        n = noise.shape[0]
+        if n > 1 and prep["prefix"].shape[0] == 1:
+            prep = repeat_prep(prep, n)
         field = self.velocity_field(prep)
         if guide is None:
             return euler(field, noise, self.cfg.euler_steps)

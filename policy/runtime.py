@@ -149,10 +149,11 @@ class Policy:
                              prompts=[prompt])
         t1 = time.perf_counter()
         gen = torch.Generator().manual_seed(int(seed))
-        noise = torch.randn((1, self.horizon, self.action_dim), generator=gen)
+        noise = torch.randn((self.config.samples, self.horizon, self.action_dim), generator=gen)
         with torch.inference_mode(g is None):
             x, routing = m.sample(prep, noise, g)
-        actions = m.denorm_actions(x)[0].numpy().astype(np.float32)
+        # The mean of the draws (one draw: itself); the routing reported is the first draw's.
+        actions = m.denorm_actions(x).mean(0).numpy().astype(np.float32)
         t2 = time.perf_counter()
         return {"actions": self._robot_units(actions),
                 "routing": self._routing(routing),

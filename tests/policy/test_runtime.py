@@ -76,6 +76,31 @@ def test_bad_guide_and_z_mod():
         p.infer(obs, guide=g)
 
 
+def test_samples_average_draws_that_share_one_encode():
+    """samples = N: the chunk is the mean of N Euler integrations, each the chunk a single
+    draw from that noise gives; guided, every draw keeps the frozen prefix exactly."""
+    m = small_model(samples=3)
+    p = policy.Policy(m)
+    obs = make_obs(p.config)
+    H, A = p.horizon, 14
+    with torch.no_grad():
+        prep = m.prepare(p._images(obs), m.norm_state(p._state(obs)), torch.tensor([1]),
+                         p._depth(obs), prompts=[obs["prompt"]])
+        noise = torch.randn((3, H, A), generator=torch.Generator().manual_seed(5))
+        draws = [m.denorm_actions(m.sample(prep, noise[i:i + 1])[0])[0] for i in range(3)]
+    arms = [i for i in range(A) if i not in (6, 13)]
+    a = p.infer(obs, seed=5)["actions"]
+    want = torch.stack(draws).mean(0).numpy()
+    np.testing.assert_allclose(a[:, arms], want[:, arms], atol=1e-5)
+    assert np.abs(draws[0].numpy() - want).max() > 1e-3  # the draws differ: it is a mean
+
+    prev = p.infer(obs, seed=9)["actions"]
+    w = np.zeros(H, np.float32)
+    w[:4] = 1.0
+    g = p.infer(obs, seed=5, guide={"actions": prev, "weights": w, "max_weight": 5.0})
+    np.testing.assert_allclose(g["actions"][:4], prev[:4], atol=1e-6)
+
+
 def test_checkpoint_round_trip(tmp_path):
     m = small_model(seed=3)
     stats = {"state": {"mean": [0.1] * 14, "std": [0.5] * 14},
