@@ -27,8 +27,14 @@ SUMMARY_KEYS = {
 FAST = ["--set", "robot.twin.camera.width=64", "--set", "robot.twin.camera.height=64"]
 
 
-@pytest.mark.parametrize("task", ["fold", "pick_vegetables"])
-def test_run_writes_summary_and_recording(task, tmp_path, capsys):
+@pytest.mark.parametrize(
+    "task, policy, note",
+    [
+        ("fold", "fold_core_tiny", "default checkpoint"),  # the shipped CoRE-VLA policy
+        ("pick_vegetables", "scripted", "no trained checkpoint"),
+    ],
+)
+def test_run_writes_summary_and_recording(task, policy, note, tmp_path, capsys):
     out = tmp_path / "runs"
     argv = [
         "run",
@@ -50,7 +56,7 @@ def test_run_writes_summary_and_recording(task, tmp_path, capsys):
     assert set(summary) >= SUMMARY_KEYS
     assert summary["task"] == task and summary["seed"] == 3
     assert summary["steps"] == 25 and summary["limit_violations"] == 0
-    assert summary["policy"] == "scripted" and "no trained checkpoint" in summary["policy_note"]
+    assert summary["policy"] == policy and note in summary["policy_note"]
     if task == "fold":  # the rubric's measurements say how far from a fold it ended
         assert summary["measures"]["area_ratio"] > 0.9 and summary["measures"]["held"] == 0.0
     assert (episode / "episode.rrd").stat().st_size > 0

@@ -5,5 +5,5 @@ episode_s: 25.0        # time limit (simulated seconds)
 settle_s: 1.0          # success must hold this long before the episode ends early
 # The policy `stack run` uses when --policy is left out: a checkpoint path relative to
 # the repository, or `scripted` until a trained checkpoint ships.
-default_policy: scripted
+default_policy: policy/weights/fold_core_tiny
 twin: {}               # twin.tasks.fold.FoldParams overrides (colour, size, stiffness, ...)
