@@ -63,7 +63,7 @@ class PolicyConfig:
     lambda_moe: float = 0.01
     euler_steps: int = 4
     # The chunk is the mean of this many flow samples (one encode, a batch of noises): a
-    # draw's spread is about twice its mean's error, and placing a cloth needs millimetres.
+    # trained policy's draws spread about twice as far as their mean errs (policy/README.md).
     samples: int = 1
     seed: int = 0
     notes: str = ""
