@@ -4,7 +4,7 @@ A sample is one stored frame at control step k and the chunk `action[k : k + H +
 that followed it, padded at the episode's end by repeating the last action (the robot
 holds still; zeros would decode to a jump toward the dataset mean). With `creep_speed`
 the steps where the expert's command creeps are cut from the action timeline first
-(`moving_steps`), so a frame's chunk is the next H + 1 commands that stand or move.
+(`kept_steps`), so a frame's chunk is the next H + 1 commands that stand or move.
 Images stay uint8 (the policy normalizes them); depth goes from millimetres to metres,
 0 = no reading.
 Every episode is checked when opened, so a broken dataset fails before training
@@ -39,10 +39,10 @@ class Episode:
     depth: np.ndarray  # uint16 [F, n_cams, S, S] millimetres (memory-mapped)
     state: np.ndarray  # float32 [F, state_dim]
     actions: np.ndarray  # float32 [T, action_dim]: the chosen action stream
-    moving: np.ndarray  # int [M]: the steps the chunks keep (all of them without cuts)
+    kept: np.ndarray  # int [M]: the steps the chunks keep (all of them without cuts)
 
 
-def moving_steps(actions: np.ndarray, speed: float, fps: float) -> np.ndarray:
+def kept_steps(actions: np.ndarray, speed: float, fps: float) -> np.ndarray:
     """The steps the chunks keep: all but those where the command creeps, moving but slower
     than `speed` in every joint (rad/s, gripper units/s); `speed` 0 keeps every step.
 
@@ -105,7 +105,7 @@ def _open_episode(path: Path, info: DatasetInfo, stream: str, creep_speed: float
         raw["depth"],
         state.astype(np.float32),
         actions,
-        moving_steps(actions, creep_speed, info.fps),
+        kept_steps(actions, creep_speed, info.fps),
     )
 
 
@@ -125,7 +125,7 @@ class DemoData:
         creep_speed: float = 0.0,
     ) -> None:
         """`creep_speed` (rad/s, gripper units/s): commands that move slower are cut
-        from the chunks (`moving_steps`); 0 keeps them."""
+        from the chunks (`kept_steps`); 0 keeps them."""
         if stream not in ("action", "target"):
             raise UserError(f"action stream '{stream}' is not one of action, target")
         self.cameras, self.horizon, self.use_depth = tuple(cameras), horizon, use_depth
@@ -227,8 +227,8 @@ class DemoData:
     # ---- samples
     def chunk(self, ep: Episode, frame: int) -> np.ndarray:
         k, H = int(ep.frame_step[frame]), self.horizon
-        first = int(np.searchsorted(ep.moving, k))  # a frame in a cut: what comes after it
-        a = ep.actions[ep.moving[first : first + H]]
+        first = int(np.searchsorted(ep.kept, k))  # a frame in a cut: what comes after it
+        a = ep.actions[ep.kept[first : first + H]]
         if len(a) == 0:  # in a creep that ends the episode: hold
             a = ep.actions[k : k + 1]
         if len(a) < H:  # past the episode's end the robot holds its last command

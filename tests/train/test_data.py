@@ -8,7 +8,7 @@ import torch
 
 from stack.dataset import complete_episodes, load_episode
 from stack.errors import UserError
-from stack.train.data import STD_FLOOR, BatchOrder, DemoData, Episode, moving_steps, seed_ranges
+from stack.train.data import STD_FLOOR, BatchOrder, DemoData, Episode, kept_steps, seed_ranges
 from tests.train.conftest import CAMERAS, SIZE, STEPS, STRIDE
 
 
@@ -37,13 +37,13 @@ def test_creeping_commands_are_cut_from_the_chunks(dataset):
     a[12:, 0] = 0.4  # and still at the end
     a[:4, 13] = 1.0 - 0.01 * np.arange(4)  # a gripper creeping
     a[4:, 13] = 0.97
-    moving = moving_steps(a, speed=2.5, fps=50.0)  # 0.05 per step
-    np.testing.assert_array_equal(moving, [0, 1, 2, 7, 8, 9, 10, 11, 12, 13, 14, 15])
-    np.testing.assert_array_equal(moving_steps(a, 0.0, 50.0), np.arange(16))  # 0 = keep all
+    kept = kept_steps(a, speed=2.5, fps=50.0)  # 0.05 per step
+    np.testing.assert_array_equal(kept, [0, 1, 2, 7, 8, 9, 10, 11, 12, 13, 14, 15])
+    np.testing.assert_array_equal(kept_steps(a, 0.0, 50.0), np.arange(16))  # 0 = keep all
 
     data = open_data(dataset, horizon=4)
     steps = np.array([2, 4, 8, 14], dtype=np.int32)
-    ep = Episode(dataset, 0, "p", steps, None, None, np.zeros((4, 14), np.float32), a, moving)
+    ep = Episode(dataset, 0, "p", steps, None, None, np.zeros((4, 14), np.float32), a, kept)
     chunks = [data.chunk(ep, f)[:, 0].tolist() for f in range(4)]
     assert chunks[0] == pytest.approx([0.2, 0.204, 0.204, 0.204])  # the creep is gone
     assert chunks[1] == pytest.approx([0.204, 0.204, 0.204, 0.3])  # in it: the arrival's wait
@@ -54,8 +54,8 @@ def test_creeping_commands_are_cut_from_the_chunks(dataset):
     speed = float(np.median(np.abs(np.diff(whole.actions, axis=0)).max(1))) * 50.0
     cut = DemoData([dataset], tuple(CAMERAS), SIZE, 6, 14, 14, True, creep_speed=speed)
     e = cut.episodes[0]
-    np.testing.assert_array_equal(e.moving, moving_steps(e.actions, speed, cut.infos[0].fps))
-    assert 1 < len(e.moving) < len(e.actions)
+    np.testing.assert_array_equal(e.kept, kept_steps(e.actions, speed, cut.infos[0].fps))
+    assert 1 < len(e.kept) < len(e.actions)
     assert len(cut) == len(open_data(dataset))  # every frame stays a sample
 
 
