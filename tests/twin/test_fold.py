@@ -221,6 +221,30 @@ def test_cloth_lies_between_the_arms_within_the_jitter():
         assert abs(yaw) <= p.jitter_yaw + 1e-9
 
 
+@pytest.mark.parametrize("grid", [9, 10])
+def test_cloth_is_mirror_symmetric_and_its_corners_braced_alike(grid):
+    """Every corner is the end of a diagonal (the grid flexcomp's one-way diagonals brace
+    only two, and the others sag when carried); with an even number of cells the edges
+    (from the compiled flex) map onto themselves under both mirrors of the grid."""
+    w = twin.make_world("fold", params=FoldParams(grid=grid), render=None, seed=0)
+    m = w.model
+    f = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_FLEX, "cloth")
+    edges = m.flex_edge[m.flex_edgeadr[f] : m.flex_edgeadr[f] + m.flex_edgenum[f]]
+    w.close()
+    ij = np.stack(np.divmod(edges, grid), axis=-1)  # (E, 2 ends, (i, j))
+
+    def edge_set(e):
+        return {tuple(sorted(map(tuple, pair))) for pair in e.tolist()}
+
+    mirror_x, mirror_y = ij.copy(), ij.copy()
+    mirror_x[..., 0] = grid - 1 - ij[..., 0]
+    mirror_y[..., 1] = grid - 1 - ij[..., 1]
+    if (grid - 1) % 2 == 0:  # an odd count leaves a middle row that no split mirrors
+        assert edge_set(mirror_x) == edge_set(ij) == edge_set(mirror_y)
+    corners = [0, grid - 1, grid * (grid - 1), grid * grid - 1]
+    assert [int((edges == c).any(axis=1).sum()) for c in corners] == [3, 3, 3, 3]
+
+
 def test_params_variants_and_bad_params():
     p = FoldParams(size=0.16, aspect=1.25, grid=7, rgba=(0.8, 0.1, 0.1, 1.0), bending=2e4)
     w = twin.make_world("fold", params=p, render=None, seed=1)

@@ -2,11 +2,15 @@
 subgoals: grasp and lift the edge, complete the fold).
 
 Scene: a MuJoCo flex cloth (`make_flex`, the MjSpec form of `<flexcomp type="grid"
-dim="2">`) lying flat on the table between the two arms. Every vertex is a body with three
-slide joints; edges are held at their rest length by equality constraints (a cloth does
-not stretch), bending is optional (`FoldParams.bending`, Young's modulus of a thin shell).
-The cloth collides with itself (`selfcollide auto`): without it a folded half sinks
-through the bottom layer (DESIGN.md section 13). It is grasped by friction only.
+dim="2">`) lying flat on the table between the two arms. Its cells are split along the
+diagonal that points at the centre of the cloth (a "union jack"), so all four corners are
+braced alike and the default 8 x 8 cells are mirror-symmetric: the grid's own split runs
+every diagonal one way, which leaves two corners held by two edges, and those sag when
+carried. Every vertex is a body with three slide joints; edges are held at their rest
+length by equality constraints (a cloth does not stretch), bending is optional
+(`FoldParams.bending`, Young's modulus of a thin shell). The cloth collides with itself
+(`selfcollide auto`): without it a folded half sinks through the bottom layer (DESIGN.md
+section 13). It is grasped by friction only.
 
 Frame: the near edge is the one toward the head camera (low y); the fold carries the near
 edge onto the far edge (+y), both arms taking one near corner each.
@@ -117,6 +121,7 @@ class FoldTask(Task):
             equality=1,  # edges keep their length: cloth does not stretch
             pos=[p.center[0], p.center[1], rest_z],
         )
+        flex.elem = _union_jack(n).ravel().tolist()
         flex.condim = 3
         flex.friction = [p.friction, 0.005, 0.0001]
         # Stiff, nearly hard contact: the grasp probe of DESIGN.md section 13.
@@ -213,6 +218,23 @@ class FoldTask(Task):
         from .fold_expert import FoldExpert
 
         return FoldExpert(world)
+
+
+def _union_jack(n: int) -> np.ndarray:
+    """(2 (n-1)^2, 3) triangles of an n x n vertex grid (vertex i * n + j at column i, row
+    j, as the grid flexcomp numbers them), two per cell, split along the diagonal that
+    points at the centre of the cloth in the cell's quadrant: every corner vertex is then
+    the end of a diagonal, and with an even number of cells the cloth is mirror-symmetric."""
+    faces = []
+    mid = (n - 1) / 2
+    for i in range(n - 1):
+        for j in range(n - 1):
+            a, b, c, d = i * n + j, (i + 1) * n + j, (i + 1) * n + j + 1, i * n + j + 1
+            if (i + 0.5 - mid) * (j + 0.5 - mid) >= 0:  # lower-left or upper-right quadrant
+                faces += [(a, b, c), (a, c, d)]
+            else:
+                faces += [(a, b, d), (b, c, d)]
+    return np.array(faces, dtype=np.int64)
 
 
 TASK = FoldTask
