@@ -1,6 +1,7 @@
 """The demonstration dataset: a documented, versioned on-disk format.
 
-    DIR/dataset.json                 format, version, task, cameras, image_size, fps, ...
+    DIR/dataset.json                 format, version, task, cameras, image_size, fps, ...,
+                                     scene (the twin scene's digest)
     DIR/episodes/s<seed>/meta.json   written last: an episode without it is incomplete
     DIR/episodes/s<seed>/<name>.npy  one array per stream, memory-mappable:
         frame_step int32  [F]                    the control step of each stored frame
@@ -51,6 +52,9 @@ class DatasetInfo:
     robot: str
     stride: int
     perturb: float = 0.0  # rad, std of the DART offset on the arms' commands (stack.perturb)
+    # The twin scene's fingerprint (twin.World.scene_digest): a dataset only grows with
+    # episodes of the same scene. "" in datasets written before it was recorded.
+    scene: str = ""
 
     @staticmethod
     def read(root: Path) -> DatasetInfo:

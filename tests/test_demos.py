@@ -79,6 +79,13 @@ def test_demos_refuse_a_different_dataset_folder(tmp_path, capsys):
     capsys.readouterr()
     assert main([*base, "--image-size", "48"]) == 2
     assert "different dataset" in capsys.readouterr().err
+    # the same settings in another twin scene (a heavier cucumber) are refused too
+    scene = DatasetInfo.read(out).scene
+    assert len(scene) == 16
+    assert main([*base, "--image-size", "32", "--set", "task.twin.cucumber_mass=0.1"]) == 2
+    err = capsys.readouterr().err
+    assert "another twin scene" in err and scene in err and err.count("\n") == 1
+    assert DatasetInfo.read(out).scene == scene  # nothing rewritten
 
 
 def test_perturbed_demos_push_the_arms_and_keep_the_experts_clean_targets(tmp_path):

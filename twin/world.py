@@ -6,6 +6,7 @@ its finger opening in metres (`scene.GRIPPER_CLOSED` .. `scene.GRIPPER_OPEN`).
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -117,6 +118,12 @@ class World:
         }
         gt.update(self.task.ground_truth(m, d))
         return gt
+
+    def scene_digest(self) -> str:
+        """16 hex digits of the SHA-256 of the compiled scene's MJCF (arms, task objects,
+        physics; no file paths): two worlds with the same digest simulate the same scene,
+        so data made in one stays valid in the other."""
+        return hashlib.sha256(self.spec.to_xml().encode()).hexdigest()[:16]
 
     def body_names(self) -> list[str]:
         """Names of the rows of ground_truth()["bodies/xpos"]."""

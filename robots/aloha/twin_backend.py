@@ -191,6 +191,10 @@ class TwinBackend:
     def kinematics_model(self):
         return kinematics_model(self.description)
 
+    def scene_digest(self) -> str:
+        """The twin scene's fingerprint (`twin.World.scene_digest`): datasets record it."""
+        return self._require_world().scene_digest()
+
     def _require_world(self):
         if self.world is None:
             raise UserError("aloha_twin: not connected: call connect() first")

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,7 @@ from stack.errors import UserError
 from stack.parallel import run_seeds
 from stack.perturb import PerturbedRobot, SmoothOffset
 from stack.progress import bar
+from stack.robot_factory import make_backend
 
 
 def _perturbed(std: float, robot: Any, seed: int) -> PerturbedRobot:
@@ -58,6 +60,15 @@ def demo_episode(
     }
 
 
+def _scene_digest(ctx: Any) -> str:
+    backend = make_backend(ctx.cfg.robot, ctx.cfg.task, seed=0)
+    try:
+        backend.connect()  # builds the world; nothing renders until a frame is read
+        return backend.scene_digest()
+    finally:
+        backend.close()
+
+
 def demos_command(args: argparse.Namespace) -> int:
     overrides = [f"robot.twin.depth_noise.model={args.depth_noise}", *args.overrides]
     kwargs = dict(
@@ -84,9 +95,15 @@ def demos_command(args: argparse.Namespace) -> int:
         args.robot,
         args.stride,
         args.perturb,
+        _scene_digest(ctx),
     )
     if (root / "dataset.json").exists():
         old = DatasetInfo.read(root)
+        if old.scene != info.scene and replace(old, scene=info.scene) == info:
+            raise UserError(
+                f"{root} was made in another twin scene ({old.scene or 'not recorded'}, "
+                f"this one is {info.scene}): pick another --out"
+            )
         if old != info:
             raise UserError(
                 f"{root} holds a different dataset ({old.task}, {old.image_size} px, "

@@ -216,6 +216,7 @@ class DemoData:
                     "depth_noise": info.depth_noise,
                     "perturb": info.perturb,
                     "robot": info.robot,
+                    "scene": info.scene,
                     "episodes": len(seeds),
                     "seed_min": seeds[0] if seeds else None,
                     "seed_max": seeds[-1] if seeds else None,

@@ -245,6 +245,18 @@ def test_cloth_is_mirror_symmetric_and_its_corners_braced_alike(grid):
     assert [int((edges == c).any(axis=1).sum()) for c in corners] == [3, 3, 3, 3]
 
 
+def test_scene_digest_names_the_scene_not_the_episode():
+    def digest(seed, **params):
+        w = twin.make_world("fold", params=FoldParams(**params), render=None, seed=seed)
+        try:
+            return w.scene_digest()
+        finally:
+            w.close()
+
+    assert digest(0) == digest(5)  # a seed moves the cloth; the scene stays
+    assert len({digest(0), digest(0, grid=8), digest(0, mass=0.06)}) == 3
+
+
 def test_params_variants_and_bad_params():
     p = FoldParams(size=0.16, aspect=1.25, grid=7, rgba=(0.8, 0.1, 0.1, 1.0), bending=2e4)
     w = twin.make_world("fold", params=p, render=None, seed=1)
