@@ -16,6 +16,9 @@ from stack.commands.common import add_overrides
 from stack.errors import UserError
 
 EXIT_BAD_INPUT = 2
+# Episodes and evaluations count seeds from here, demonstrations from 0: a policy trained
+# on default demonstrations is never run on its own training seeds by default.
+HELD_OUT_SEED = 10000
 
 
 class _Parser(argparse.ArgumentParser):
@@ -71,7 +74,11 @@ def _add_episode_args(p: argparse.ArgumentParser, *, robot_default: str | None) 
     )
     p.add_argument("--episodes", type=_positive_int, default=1, help="number of episodes")
     p.add_argument(
-        "--seed", type=_seed, default=0, help="seed of the first episode (then seed+1, ...)"
+        "--seed",
+        type=_seed,
+        default=HELD_OUT_SEED,
+        help=f"seed of the first episode (then seed+1, ...; default {HELD_OUT_SEED}: "
+        "demonstrations count from 0)",
     )
     p.add_argument(
         "--fault",
