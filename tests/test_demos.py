@@ -116,3 +116,14 @@ def test_smooth_offset_starts_at_zero_is_smooth_seeded_and_spares_the_grippers()
     assert np.abs(np.diff(v, axis=0)).max() < 0.05  # no velocity jump (C1)
     np.testing.assert_array_equal(SmoothOffset(0.05, seed=1, period_s=0.5)(7.3), off(7.3))
     assert not np.array_equal(SmoothOffset(0.05, seed=2, period_s=0.5)(7.3), off(7.3))
+
+
+def test_runs_and_evaluations_start_off_the_demonstration_seeds():
+    """Default seeds: demonstrations from 0, runs and evaluations from 10000, so a policy
+    trained on default demonstrations is not run on its own training seeds by default."""
+    from stack.cli import build_parser
+
+    parse = build_parser().parse_args
+    assert parse(["demos", "--task", "fold", "--episodes", "5", "--out", "d"]).seed == 0
+    assert parse(["run", "--robot", "aloha_twin", "--task", "fold"]).seed == 10000
+    assert parse(["eval", "--task", "fold"]).seed == 10000
