@@ -27,18 +27,21 @@ def time_features(tau: torch.Tensor, dim: int) -> torch.Tensor:
 
 def repeat_prep(prep: dict, n: int) -> dict:
     """A batch-1 condition (`ActionDiT.prepare`, plus any tensors the model adds) for n
-    samples: views, no copies; the K/V cache is shared by every draw."""
+    samples: views, no copies; the K/V cache is shared by every draw. Every tensor is
+    expanded: in the dict, in its lists and tuples, and in each layer's context."""
 
-    def rep(t):
-        return None if t is None else t.expand(n, *t.shape[1:])
+    def rep(v):
+        if isinstance(v, torch.Tensor):
+            return v.expand(n, *v.shape[1:])
+        if isinstance(v, (tuple, list)):
+            return type(v)(rep(x) for x in v)
+        if dataclasses.is_dataclass(v):
+            return dataclasses.replace(
+                v, **{f.name: rep(getattr(v, f.name)) for f in dataclasses.fields(v)}
+            )
+        return v
 
-    out = {k: rep(v) if isinstance(v, torch.Tensor) else v for k, v in prep.items()}
-    out["layers"] = [
-        dataclasses.replace(c, kv=(rep(c.kv[0]), rep(c.kv[1])), mask=rep(c.mask),
-                            sel_bias=rep(c.sel_bias), route_bias=rep(c.route_bias))
-        for c in prep["layers"]
-    ]
-    return out
+    return {k: rep(v) for k, v in prep.items()}
 
 
 class ActionEncoder(nn.Module):

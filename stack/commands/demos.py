@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import replace
+from dataclasses import fields
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -60,6 +60,20 @@ def demo_episode(
     }
 
 
+def _differences(old: DatasetInfo, new: DatasetInfo) -> str:
+    """What a folder's dataset.json says against what this command would write."""
+    out = []
+    for f in fields(DatasetInfo):
+        a, b = getattr(old, f.name), getattr(new, f.name)
+        if a == b:
+            continue
+        if f.name == "scene":
+            out.append(f"made in another twin scene: {a or 'not recorded'}, this one is {b}")
+        else:
+            out.append(f"{f.name} {a}, this command {b}")
+    return "; ".join(out)
+
+
 def _scene_digest(ctx: Any) -> str:
     backend = make_backend(ctx.cfg.robot, ctx.cfg.task, seed=0)
     try:
@@ -99,15 +113,10 @@ def demos_command(args: argparse.Namespace) -> int:
     )
     if (root / "dataset.json").exists():
         old = DatasetInfo.read(root)
-        if old.scene != info.scene and replace(old, scene=info.scene) == info:
-            raise UserError(
-                f"{root} was made in another twin scene ({old.scene or 'not recorded'}, "
-                f"this one is {info.scene}): pick another --out"
-            )
         if old != info:
             raise UserError(
-                f"{root} holds a different dataset ({old.task}, {old.image_size} px, "
-                f"{old.depth_noise} depth, perturb {old.perturb}): pick another --out"
+                f"{root} holds a different dataset ({_differences(old, info)}): "
+                "pick another --out"
             )
     info.write(root)
 
