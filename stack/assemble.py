@@ -14,7 +14,6 @@ from typing import Any
 
 from stack import policies
 from stack.episode import EpisodeParts, run_episode
-from stack.errors import UserError
 from stack.faults import FaultPlan
 from stack.progress import EpisodeProgress
 from stack.run_config import RunConfig, load_run_config
@@ -169,8 +168,6 @@ def run_one(
         if recorder is not None:
             summary["recorder"] = recorder.status  # written, dropped, error: was it all kept?
         return summary
-    except UserError:
-        raise
     finally:
         for close in closers:
             close()

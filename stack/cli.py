@@ -13,7 +13,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 from stack.commands.common import add_overrides
-from stack.errors import UserError
+from stack.errors import BAD_INPUT, UserError
 
 EXIT_BAD_INPUT = 2
 # Episodes and evaluations count seeds from here, demonstrations from 0: a policy trained
@@ -288,7 +288,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
         handler: Callable[[argparse.Namespace], int] = args.handler
         return handler(args)
-    except UserError as e:
+    except BAD_INPUT as e:
         prog = getattr(e, "prog", None) or "stack"
         print(f"{prog}: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

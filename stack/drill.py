@@ -23,7 +23,7 @@ from typing import Any, Literal
 from safety import events as ev
 from safety.drill import Drill, DrillResult, Reaction, expected_text, judge
 from stack import config
-from stack.errors import UserError
+from stack.errors import BAD_INPUT, UserError
 from stack.faults import Fault, parse_faults
 from stack.progress import bar
 from stack.step import StepRecord, StepSubscriber
@@ -253,7 +253,7 @@ def run_drill(plan: DrillPlan, out_dir: Path | None = None, progress: Any = None
     try:
         summary = assemble.run_one(ctx, plan.seed, out_dir, record=out_dir is not None,
                                    progress_desc=None, subscribers=subs)
-    except UserError:
+    except BAD_INPUT:
         raise
     except Exception as e:  # a bug in the stack: this drill fails, the others still run
         traceback.print_exc(file=sys.stderr)

@@ -1,4 +1,6 @@
-"""One error type for bad input: the CLI prints its message on one line and exits 2."""
+"""Bad input: the CLI prints the one-line message of any of these errors and exits 2."""
+
+from robots.aloha.errors import RobotError
 
 
 class UserError(Exception):
@@ -6,3 +8,8 @@ class UserError(Exception):
 
     The message names the problem and the fix, in one line.
     """
+
+
+# The layers below raise their own one-line errors (robots/ cannot import the stack);
+# the CLI treats them as bad input alike: print the line, exit 2.
+BAD_INPUT: tuple[type[Exception], ...] = (UserError, RobotError)

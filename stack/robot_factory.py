@@ -5,8 +5,14 @@ from __future__ import annotations
 from typing import Any
 
 from robots.aloha.config import RobotConfig
+from stack import config
 from stack.errors import UserError
 from stack.run_config import TaskConfig, task_params
+
+
+def load_robot_config(name: str, overrides: list[str] = ()) -> RobotConfig:
+    """configs/robots/<name>.yaml (or a YAML path) as a RobotConfig."""
+    return config.load(RobotConfig, config.named_config("robots", name), list(overrides))
 
 
 def check_backend(cfg: RobotConfig, *, realtime: bool) -> None:

@@ -1,7 +1,8 @@
 """The robot section of a run config: configs/robots/<name>.yaml (aloha_twin, aloha_real).
 
 One dataclass for both backends: `backend` picks which, and only that backend's section is
-used. Loaded strictly by stack.config (unknown keys and wrong types are one clear error).
+used. The stack loads it strictly (`stack.robot_factory.load_robot_config`: unknown keys
+and wrong types are one clear error); the robot layer only defines and checks it.
 """
 
 from __future__ import annotations
@@ -85,9 +86,3 @@ class RobotConfig:
         if unknown:
             raise ValueError(f"unknown camera {unknown[0]!r}: use some of {', '.join(CAMERAS)}")
 
-
-def load_robot_config(name: str, overrides: list[str] = ()) -> RobotConfig:
-    """configs/robots/<name>.yaml (or a YAML path) as a RobotConfig."""
-    from stack import config
-
-    return config.load(RobotConfig, config.named_config("robots", name), list(overrides))

@@ -11,14 +11,16 @@ unit with `to_native` / `from_native`.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from pathlib import Path
 
 import numpy as np
+import yaml
 import yourdfpy
 
-from stack import config
+from robots.aloha.errors import RobotError
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_YAML = HERE / "description.yaml"
@@ -81,6 +83,10 @@ class AlohaDescription:
     """The bimanual ALOHA. Arrays are float64[14] in joint-vector order (DESIGN.md section 4)."""
 
     def __init__(self, cfg: DescriptionConfig, base_dir: Path = HERE):
+        if not isinstance(cfg.urdf, str) or not (
+            isinstance(cfg.cameras, list | tuple) and all(isinstance(c, str) for c in cfg.cameras)
+        ):
+            raise ValueError("description: 'urdf' must be a path and 'cameras' a list of names")
         self.config = cfg
         self.urdf_path = (base_dir / cfg.urdf).resolve()
         self.control_hz = float(cfg.control_hz)
@@ -220,6 +226,12 @@ def check_command(q: np.ndarray) -> np.ndarray:
 
 
 def _check_keys(table: dict[str, float], where: str) -> None:
+    if not isinstance(table, dict):
+        raise ValueError(f"description: '{where}' must map each joint to a number")
+    bad = [k for k, v in table.items() if isinstance(v, bool) or not isinstance(v, int | float)]
+    if bad:
+        raise ValueError(f"description: '{where}.{bad[0]}' must be a number, "
+                         f"got {table[bad[0]]!r}")
     missing = [j for j in JOINTS if j not in table]
     extra = [k for k in table if k not in JOINTS]
     if missing or extra:
@@ -230,14 +242,40 @@ def _check_keys(table: dict[str, float], where: str) -> None:
         )
 
 
-def load_description(path: Path | str | None = None, overrides: list[str] = ()) -> AlohaDescription:
-    """The ALOHA description (the shipped one unless `path` names another YAML)."""
-    p = Path(path) if path is not None else DEFAULT_YAML
-    if path is None and not overrides:
+def load_description(path: Path | str | None = None) -> AlohaDescription:
+    """The ALOHA description (the shipped one unless `path` names another YAML); any
+    problem with the file is one RobotError naming it."""
+    if path is None:
         return _default()
-    return AlohaDescription(config.load(DescriptionConfig, p, list(overrides)), p.parent)
+    return _load(Path(path))
+
+
+def _load(path: Path) -> AlohaDescription:
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as e:
+        raise RobotError(f"description {path}: {e.strerror}: check the robot config's "
+                         f"`description`") from None
+    except yaml.YAMLError:
+        raise RobotError(f"description {path} is not valid YAML: fix its syntax") from None
+    if not isinstance(data, dict):
+        raise RobotError(f"description {path} must hold a mapping of keys")
+    known = [f.name for f in dataclasses.fields(DescriptionConfig)]
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise RobotError(f"description {path}: unknown key '{unknown[0]}'; "
+                         f"known keys: {', '.join(known)}")
+    try:
+        grippers = data.get("grippers") or {}
+        if not isinstance(grippers, dict) or not all(isinstance(g, dict) for g in
+                                                     grippers.values()):
+            raise ValueError("grippers must map each backend to {unit, closed, open}")
+        data["grippers"] = {name: GripperMapConfig(**g) for name, g in grippers.items()}
+        return AlohaDescription(DescriptionConfig(**data), path.parent)
+    except (TypeError, ValueError) as e:
+        raise RobotError(f"description {path}: {str(e).removeprefix('description: ')}") from None
 
 
 @lru_cache(maxsize=1)
 def _default() -> AlohaDescription:
-    return AlohaDescription(config.load(DescriptionConfig, DEFAULT_YAML), HERE)
+    return _load(DEFAULT_YAML)

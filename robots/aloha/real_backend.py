@@ -1,7 +1,7 @@
 """The real ALOHA behind the Robot interface, down to the driver boundary (driver.py).
 
 What this layer guarantees, whatever the driver does:
-- no hardware configured, or a device that does not open: connect() raises one UserError;
+- no hardware configured, or a device that does not open: connect() raises one RobotError;
 - every command is finite, inside the joint ranges and at most `max_step_slack` x vmax x
   the control period away from the previous one (a too-fast command is slowed, never sent);
 - a driver that stops answering costs at most `reply_timeout_s` per call: read() returns the
@@ -33,8 +33,8 @@ from robots.aloha.driver import (
     JointReading,
     load_driver,
 )
+from robots.aloha.errors import RobotError
 from robots.aloha.interface import CameraFrame, LinkHealth, Observation
-from stack.errors import UserError
 
 NO_HARDWARE = (
     "aloha_real: no hardware configured: set real.driver and real.device in "
@@ -45,10 +45,10 @@ NO_HARDWARE = (
 def preflight(cfg: RobotConfig) -> None:
     """Hardware configured and its driver importable, without opening anything."""
     if not cfg.real.driver or not cfg.real.device:
-        raise UserError(NO_HARDWARE)
+        raise RobotError(NO_HARDWARE)
     module_name, sep, cls_name = cfg.real.driver.partition(":")
     if not sep or not module_name or not cls_name:
-        raise UserError(
+        raise RobotError(
             f"aloha_real: driver '{cfg.real.driver}' is malformed: write it as "
             "package.module:ClassName"
         )
@@ -59,7 +59,7 @@ def preflight(cfg: RobotConfig) -> None:
     except (ImportError, ValueError):
         found = False
     if not found:
-        raise UserError(
+        raise RobotError(
             f"aloha_real: driver module '{module_name}' is not installed: install its SDK "
             "or fix real.driver"
         )
@@ -105,34 +105,34 @@ class RealBackend:
         if self._opened:
             return
         if self._closed:
-            raise UserError("aloha_real: this backend was closed: make a new one to reconnect")
+            raise RobotError("aloha_real: this backend was closed: make a new one to reconnect")
         if self._driver is None:
             if not self.real.driver or not self.real.device:
-                raise UserError(NO_HARDWARE)
+                raise RobotError(NO_HARDWARE)
             try:
                 self._driver = load_driver(
                     self.real.driver, self.real.device, self.real.driver_args
                 )
             except ValueError as e:
-                raise UserError(f"aloha_real: {e}") from None
+                raise RobotError(f"aloha_real: {e}") from None
             except Exception as e:  # the SDK's own constructor failed
-                raise UserError(
+                raise RobotError(
                     f"aloha_real: driver {self.real.driver} failed to start: {_one_line(e)}"
                 ) from None
         where = self.real.device or "the device"
         status, out = self._joints.call(self.real.open_timeout_s, self._driver.open)
         if status == "timeout":
-            raise UserError(
+            raise RobotError(
                 f"aloha_real: {where} did not open within {self.real.open_timeout_s:g} s: "
                 "check power, cable and permissions"
             )
         if status == "error":
-            raise UserError(f"aloha_real: cannot open {where}: {_one_line(out)}")
+            raise RobotError(f"aloha_real: cannot open {where}: {_one_line(out)}")
         self._driver_open = True  # from here on close() must close it
         status, out = self._joints.call(self.real.open_timeout_s, self._driver.read_joints)
         reading = self._valid_reading(out) if status == "ok" else None
         if reading is None:
-            raise UserError(
+            raise RobotError(
                 f"aloha_real: {where} opened but gives no joint reading "
                 f"({self.last_error or status}): check that every servo answers"
             )
@@ -249,7 +249,7 @@ class RealBackend:
     # ---- models for the stack ---------------------------------------------------------------
 
     def scripted_policy(self):
-        raise UserError(
+        raise RobotError(
             "aloha_real: the scripted policy is the twin's expert (it reads the twin's ground "
             "truth) and cannot drive a real robot: pass --policy with a checkpoint, a policy "
             "config or zenoh:ENDPOINT"
@@ -266,7 +266,7 @@ class RealBackend:
 
     def _require_open(self) -> None:
         if not self._opened:
-            raise UserError("aloha_real: not connected: call connect() first")
+            raise RobotError("aloha_real: not connected: call connect() first")
 
     def _measured(self) -> np.ndarray:
         """The last joint reading in stack units; grippers clipped to [0, 1] (a calibration

@@ -25,8 +25,8 @@ from robots.aloha.description import (
     check_command,
     load_description,
 )
+from robots.aloha.errors import RobotError
 from robots.aloha.interface import CameraFrame, LinkHealth, Observation
-from stack.errors import UserError
 
 BACKEND = "twin"  # the description's gripper mapping for this backend
 
@@ -48,7 +48,7 @@ class TwinBackend:
         self.period = 1.0 / self.cfg.control_hz
         steps = self.period / self.twin_cfg.physics_dt
         if not math.isclose(steps, round(steps), rel_tol=1e-6) or round(steps) < 1:
-            raise UserError(
+            raise RobotError(
                 f"aloha_twin: the control period {self.period:g} s is not a multiple of "
                 f"twin.physics_dt = {self.twin_cfg.physics_dt:g} s: change control_hz or physics_dt"
             )
@@ -65,7 +65,7 @@ class TwinBackend:
         if self.world is not None:
             return
         if self._closed:
-            raise UserError("aloha_twin: this backend was closed: make a new one")
+            raise RobotError("aloha_twin: this backend was closed: make a new one")
         import twin
 
         cam = self.twin_cfg.camera
@@ -82,7 +82,7 @@ class TwinBackend:
                 joint_ranges=self.description.native_ranges(BACKEND),
             )
         except ValueError as e:
-            raise UserError(f"aloha_twin: {e}") from None
+            raise RobotError(f"aloha_twin: {e}") from None
         self._make_sensors()
 
     def reset(self, seed: int) -> None:
@@ -109,7 +109,7 @@ class TwinBackend:
         try:
             noise = DepthNoise(model=noise_cfg.model, **noise_cfg.params)
         except (TypeError, ValueError) as e:
-            raise UserError(f"aloha_twin: twin.depth_noise: {e}") from None
+            raise RobotError(f"aloha_twin: twin.depth_noise: {e}") from None
         self.sensors = CameraSensors(
             self.world, noise=noise, rate_hz=self.twin_cfg.camera.rate_hz, seed=self.seed
         )
@@ -164,7 +164,7 @@ class TwinBackend:
         try:
             self._require_world().advance(dt)
         except ValueError as e:
-            raise UserError(f"aloha_twin: {e}") from None
+            raise RobotError(f"aloha_twin: {e}") from None
 
     def add_fault(self, fault: Any) -> None:
         """A camera fault at the sensor boundary (any object with the twin's fault `.apply`)."""
@@ -197,7 +197,7 @@ class TwinBackend:
 
     def _require_world(self):
         if self.world is None:
-            raise UserError("aloha_twin: not connected: call connect() first")
+            raise RobotError("aloha_twin: not connected: call connect() first")
         return self.world
 
 
@@ -243,21 +243,6 @@ class ScriptedPolicy:
         gi = list(GRIPPER_INDEX)
         a[:, gi] = np.clip(a[:, gi], 0.0, 1.0)
         return {"actions": a.astype(np.float32), "routing": []}
-
-
-def task_params_from(task: str, params: Any) -> Any:
-    """The twin task's params object from a mapping of its fields (strictly checked), an
-    object as is, or None for the task's defaults."""
-    if params is None or not isinstance(params, dict):
-        return params
-    import twin
-    from stack import config
-
-    try:
-        cls = twin.tasks.task_class(task).Params
-    except ValueError as e:
-        raise UserError(f"aloha_twin: {e}") from None
-    return config.from_dict(cls, params, f"task '{task}' (twin)") if params else None
 
 
 def kinematics_model(description: AlohaDescription | None = None):

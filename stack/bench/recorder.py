@@ -27,11 +27,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from robots.aloha.config import load_robot_config
 from robots.aloha.interface import CameraFrame, Observation
 from stack.config import load_yaml, named_config
 from stack.recorder import Recorder
 from stack.recorder.blueprint import default_joint_names
+from stack.robot_factory import load_robot_config
 from stack.step import ChunkEvent, StepRecord
 
 if TYPE_CHECKING:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from robots.aloha.description import (
+    DEFAULT_YAML,
     JOINT_NAMES,
     AlohaDescription,
     DescriptionConfig,
@@ -13,7 +14,7 @@ from robots.aloha.description import (
     check_command,
     load_description,
 )
-from stack.errors import UserError
+from robots.aloha.errors import RobotError
 
 D = load_description()
 
@@ -142,5 +143,11 @@ def test_bad_descriptions_are_one_clear_error():
 def test_description_yaml_is_validated(tmp_path):
     bad = tmp_path / "d.yaml"
     bad.write_text("home: {}\namax: {}\njmax: {}\ngrippers: {}\ncolour: red\n")
-    with pytest.raises(UserError, match="unknown key 'colour'"):
+    with pytest.raises(RobotError, match="unknown key 'colour'"):
+        load_description(bad)
+    bad.write_text(DEFAULT_YAML.read_text().replace("waist: 8.0", "waist: fast"))
+    with pytest.raises(RobotError, match="'amax.waist' must be a number, got 'fast'"):
+        load_description(bad)
+    bad.write_text("home: [1, 2\n")
+    with pytest.raises(RobotError, match="not valid YAML"):
         load_description(bad)

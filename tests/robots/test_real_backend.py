@@ -5,10 +5,11 @@ import time
 import numpy as np
 import pytest
 
-from robots.aloha.config import GripperCalibration, RealConfig, RobotConfig, load_robot_config
+from robots.aloha.config import GripperCalibration, RealConfig, RobotConfig
 from robots.aloha.description import load_description
+from robots.aloha.errors import RobotError
 from robots.aloha.real_backend import RealBackend
-from stack.errors import UserError
+from stack.robot_factory import load_robot_config
 from tests.robots.fake_driver import FakeDriver, SlowOpenDriver
 
 D = load_description()
@@ -20,7 +21,7 @@ def real_cfg(**kw) -> RobotConfig:
 
 def test_shipped_config_without_hardware_is_one_clear_line():
     robot = RealBackend(load_robot_config("aloha_real"))
-    with pytest.raises(UserError) as e:
+    with pytest.raises(RobotError) as e:
         robot.connect()
     msg = str(e.value)
     assert "no hardware configured" in msg and "aloha_real.yaml" in msg and "\n" not in msg
@@ -45,7 +46,7 @@ def test_driver_from_config_path():
     ],
 )
 def test_bad_driver_names_are_one_clear_line(driver, match):
-    with pytest.raises(UserError, match=match):
+    with pytest.raises(RobotError, match=match):
         RealBackend(real_cfg(driver=driver, device="x")).connect()
 
 
@@ -53,7 +54,7 @@ def test_a_driver_whose_constructor_fails():
     cfg = real_cfg(
         driver="tests.robots.fake_driver:FakeDriver", device="x", driver_args={"colour": "red"}
     )
-    with pytest.raises(UserError, match="failed to start: TypeError: .*colour"):
+    with pytest.raises(RobotError, match="failed to start: TypeError: .*colour"):
         RealBackend(cfg).connect()
 
 
@@ -61,14 +62,14 @@ def test_device_that_fails_to_open():
     robot = RealBackend(
         real_cfg(device="/dev/ttyDXL"), driver=FakeDriver(open_error="port /dev/ttyDXL busy")
     )
-    with pytest.raises(UserError, match="cannot open /dev/ttyDXL: port /dev/ttyDXL busy"):
+    with pytest.raises(RobotError, match="cannot open /dev/ttyDXL: port /dev/ttyDXL busy"):
         robot.connect()
 
 
 def test_device_that_never_opens_times_out():
     robot = RealBackend(real_cfg(device="arm0", open_timeout_s=0.1), driver=SlowOpenDriver())
     t0 = time.monotonic()
-    with pytest.raises(UserError, match="did not open within 0.1 s"):
+    with pytest.raises(RobotError, match="did not open within 0.1 s"):
         robot.connect()
     assert time.monotonic() - t0 < 0.5
 
@@ -149,7 +150,7 @@ def test_readings_that_are_not_joints_are_ignored():
 
     driver = Broken()
     robot = RealBackend(real_cfg(), driver=driver)
-    with pytest.raises(UserError, match="NaN"):
+    with pytest.raises(RobotError, match="NaN"):
         robot.connect()
     robot.close()
     assert driver.closed == 1  # opened, then failed: still closed again
@@ -157,21 +158,21 @@ def test_readings_that_are_not_joints_are_ignored():
 
 def test_use_before_connect_is_a_clear_error():
     robot = RealBackend(real_cfg(), driver=FakeDriver())
-    with pytest.raises(UserError, match="connect"):
+    with pytest.raises(RobotError, match="connect"):
         robot.read()
 
 
 def test_preflight_fails_fast_without_opening_anything():
-    from robots.aloha.backends import preflight
+    from robots.aloha.real_backend import preflight
 
-    with pytest.raises(UserError, match="no hardware configured"):
+    with pytest.raises(RobotError, match="no hardware configured"):
         preflight(load_robot_config("aloha_real"))
-    with pytest.raises(UserError, match="'robots_missing_sdk' is not installed"):
+    with pytest.raises(RobotError, match="'robots_missing_sdk' is not installed"):
         preflight(real_cfg(driver="robots_missing_sdk:Arm", device="x"))
     preflight(real_cfg(driver="tests.robots.fake_driver:FakeDriver", device="x"))
 
 
 def test_the_twins_scripted_policy_is_refused_on_hardware():
     robot = RealBackend(real_cfg(), driver=FakeDriver())
-    with pytest.raises(UserError, match="--policy"):
+    with pytest.raises(RobotError, match="--policy"):
         robot.scripted_policy()

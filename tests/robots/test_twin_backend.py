@@ -5,8 +5,8 @@ import pytest
 
 from robots.aloha.config import CameraConfig, RobotConfig, TwinConfig
 from robots.aloha.description import GRIPPER_INDEX, load_description
+from robots.aloha.errors import RobotError
 from robots.aloha.twin_backend import TwinBackend
-from stack.errors import UserError
 
 D = load_description()
 
@@ -63,7 +63,7 @@ def test_clock_advances_in_physics_steps(robot):
     t0 = robot.now()
     robot.advance(0.02)
     assert robot.now() == pytest.approx(t0 + 0.02)
-    with pytest.raises(UserError, match="multiple of physics_dt"):
+    with pytest.raises(RobotError, match="multiple of physics_dt"):
         robot.advance(0.003)
 
 
@@ -98,19 +98,22 @@ def test_same_seed_same_observation():
 
 def test_config_errors_are_one_line():
     cfg = RobotConfig(backend="twin", control_hz=33.0)
-    with pytest.raises(UserError, match="not a multiple of twin.physics_dt"):
+    with pytest.raises(RobotError, match="not a multiple of twin.physics_dt"):
         TwinBackend(cfg)
-    with pytest.raises(UserError, match="unknown task"):
+    with pytest.raises(RobotError, match="unknown task"):
         TwinBackend(RobotConfig(backend="twin"), task="juggle").connect()
-    with pytest.raises(UserError, match="connect"):
+    with pytest.raises(RobotError, match="connect"):
         TwinBackend(RobotConfig(backend="twin")).read()
 
 
 def test_make_backend_checks_task_params():
-    from robots.aloha.backends import make_backend
-    from robots.aloha.config import load_robot_config
+    from stack.errors import UserError
+    from stack.robot_factory import load_robot_config, make_backend
+    from stack.run_config import TaskConfig
 
     cfg = load_robot_config("aloha_twin")
-    assert isinstance(make_backend(cfg, "pick_vegetables", {}, seed=2), TwinBackend)
+    task = TaskConfig(name="pick_vegetables", prompt="pick", episode_s=5.0)
+    assert isinstance(make_backend(cfg, task, seed=2), TwinBackend)
+    task.twin = {"bogus": 1}
     with pytest.raises(UserError, match="unknown key 'bogus'"):
-        make_backend(cfg, "pick_vegetables", {"bogus": 1})
+        make_backend(cfg, task, seed=2)
