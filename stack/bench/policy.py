@@ -3,34 +3,48 @@
 All figures come from one run, with core and dense calls interleaved so that the
 machine's other load hits both alike. Batch-1 figures run with the stack's inference
 thread count (`stack.policies.INFERENCE_THREADS`, one: at this size a second intra-op
-thread only waits); the compute-bound large figures use both cores.
+thread only waits); the large figures use both cores.
 
 - chunk_ms_p50/p99: one `core_tiny` chunk (encode once + K Euler steps, batch 1);
   rtc_chunk_ms_p50: the same with real-time-chunking guidance; dense_chunk_ms_p50:
-  `dense_tiny` (the RGB-only dense baseline).
+  `dense_tiny` (the RGB-only dense baseline); draws_rtc_chunk_ms_p50: what `stack run`
+  computes per chunk with the shipped fold checkpoint (`draws` flow samples, guided).
 - core_over_dense_flops: Action-DiT FLOPs of one velocity evaluation, counted with
   torch's FlopCounterMode, of `core_tiny` against its dense twin (the same config with
   `dense: true`, fed the same condition sequence); paper_bound = 1 - (1 - rho) eta, with
   eta the share of the dense twin's counted FLOPs in the blocks CoRE replaces.
 - core_over_dense_time: the same two Action DiTs' wall time, batch 1.
+  core_over_dense_time_draws: the same at the batch the shipped fold checkpoint runs
+  (`draws` flow samples per chunk, one encoded observation: what `stack run` computes).
 - core_over_dense_time_large / paper_bound_large: the LIBERO-scale Action DiT (16 layers,
   hidden 1024, cross-attention dim 2560) at batch 8 against its dense twin, on a random
   condition sequence of Qwen3-VL width (no VLM weights are needed for the DiT's cost).
+  expert_read_ms_large: one pass over every expert weight of that DiT (a sum): the least
+  time a batch that reaches all experts must spend streaming them from memory.
+  memory_floor_large: the time ratio that streaming alone allows, if the dense blocks
+  keep their time, the replaced share eta of the dense time shrinks to rho, and reading
+  the experts overlaps perfectly with that compute:
+  1 - eta + max(rho eta, expert_read_ms / dense_ms). Above paper_bound_large, the
+  machine's memory bandwidth, not the routing, sets how close CoRE can get.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 
 import numpy as np
 import torch
 
 import policy
-from policy.dit import ActionDiT
+from policy.dit import ActionDiT, repeat_prep
 from policy.flops import count_flops
 from policy.params import cross_dim
+from stack.paths import REPO_ROOT
 from stack.policies import INFERENCE_THREADS
+from stack.progress import bar
+from stack.run_config import load_run_config
 
 LARGE_THREADS = 2  # the large DiT at batch 8 is compute-bound: every core helps
 # LIBERO scale: 2 cameras x 7 x 7 merged Qwen3-VL patches, ~30 text tokens, and
@@ -63,8 +77,9 @@ def _timed(fn) -> float:
     return (time.perf_counter() - t) * 1e3
 
 
-def chunk_latency(rounds: int = 30) -> dict:
+def chunk_latency(draws: int, rounds: int = 30) -> dict:
     core, dense = policy.load("core_tiny", seed=0), policy.load("dense_tiny", seed=0)
+    shipped = policy.load("core_tiny", seed=0, overrides={"samples": draws})
     obs = _obs(core)
     prev = core.infer(obs, seed=0)["actions"]
     H = core.horizon
@@ -74,7 +89,8 @@ def chunk_latency(rounds: int = 30) -> dict:
     guide = {"actions": prev, "weights": w, "max_weight": 5.0}
     runs = {"core": lambda i: core.infer(obs, seed=i),
             "rtc": lambda i: core.infer(obs, seed=i, guide=guide),
-            "dense": lambda i: dense.infer(obs, seed=i)}
+            "dense": lambda i: dense.infer(obs, seed=i),
+            "draws": lambda i: shipped.infer(obs, seed=i, guide=guide)}
     for i in range(3):  # warm-up (allocator, first-call costs)
         for f in runs.values():
             f(i)
@@ -83,7 +99,8 @@ def chunk_latency(rounds: int = 30) -> dict:
         for k, f in runs.items():
             t[k].append(_timed(lambda f=f, i=i: f(i)))
     return {"chunk_ms_p50": _median(t["core"]), "chunk_ms_p99": float(np.percentile(t["core"], 99)),
-            "rtc_chunk_ms_p50": _median(t["rtc"]), "dense_chunk_ms_p50": _median(t["dense"])}
+            "rtc_chunk_ms_p50": _median(t["rtc"]), "dense_chunk_ms_p50": _median(t["dense"]),
+            "draws_rtc_chunk_ms_p50": _median(t["draws"])}
 
 
 def _dit_pair(core_cfg: policy.PolicyConfig, batch: int, cond_len: int | None, seed: int = 0):
@@ -97,7 +114,7 @@ def _dit_pair(core_cfg: policy.PolicyConfig, batch: int, cond_len: int | None, s
             dit = ActionDiT(cfg, cross_dim(cfg)).eval().requires_grad_(False)
         out.append(dit)
     dc = cross_dim(core_cfg)
-    if cond_len is None:  # the real condition of core_tiny: encode an observation
+    if cond_len is None:  # the real condition of core_tiny: encode one observation
         p = policy.load(core_cfg.name, seed=seed)
         obs = _obs(p)
         m = p.model
@@ -119,7 +136,9 @@ def _dit_pair(core_cfg: policy.PolicyConfig, batch: int, cond_len: int | None, s
     x = torch.randn(batch, core_cfg.horizon, core_cfg.action_dim, generator=g)
     tau = torch.full((batch,), 0.5)
     with torch.no_grad():
-        preps = [dit.prepare(cond, valid, g_vec, z, state) for dit in out]
+        preps = [dit.prepare(cond, valid, g_vec, z[: cond.shape[0]], state) for dit in out]
+    if cond.shape[0] < batch:  # draws for one observation, as the runtime samples them
+        preps = [repeat_prep(prep, batch) for prep in preps]
     return [(dit, (x, tau, prep)) for dit, prep in zip(out, preps, strict=True)]
 
 
@@ -133,26 +152,56 @@ def dit_ratios(core_cfg: policy.PolicyConfig, batch: int, cond_len: int | None,
                        for i in core_cfg.core_layers)
         eta = replaced / f_dense
         rho = core_cfg.k_selected / core_cfg.num_action_tokens  # floor(rho L_a) / L_a
+        experts = [layer.conditional.experts for layer in core.layers
+                   if hasattr(layer.conditional, "experts")]
+    with torch.inference_mode():  # as `Policy.infer` samples without guidance
+        read = [_timed(lambda: [e.w1.sum() + e.w2.sum() for e in experts]) for _ in range(3)]
         core(*c_args), dense(*d_args)  # warm-up
         tc, td = [], []
         for _ in range(rounds):
             tc.append(_timed(lambda: core(*c_args)))
             td.append(_timed(lambda: dense(*d_args)))
+    dense_ms, read_ms = _median(td), min(read)
     return {"flops": f_core / f_dense, "bound": 1.0 - (1.0 - rho) * eta,
-            "time": _median(tc) / _median(td), "eta": eta,
-            "core_ms": _median(tc), "dense_ms": _median(td)}
+            "time": _median(tc) / dense_ms, "eta": eta, "core_ms": _median(tc),
+            "dense_ms": dense_ms, "expert_read_ms": read_ms,
+            "memory_floor": 1.0 - eta + max(rho * eta, read_ms / dense_ms)}
+
+
+def shipped_draws(task: str = "fold") -> int:
+    """Flow samples per chunk of the task's default checkpoint (1 if none ships)."""
+    spec = load_run_config("aloha_twin", task).task.default_policy
+    path = REPO_ROOT / spec / "config.json"
+    if not path.exists():
+        return 1
+    return int(json.loads(path.read_text())["config"].get("samples", 1))
 
 
 def run() -> dict:
     torch.set_num_threads(INFERENCE_THREADS)
-    figures = chunk_latency()
-    small = dit_ratios(policy.load_config("core_tiny"), batch=1, cond_len=None, rounds=100)
-    torch.set_num_threads(LARGE_THREADS)
-    large = dit_ratios(large_config(), batch=8, cond_len=LARGE_COND, rounds=2)
+    draws = shipped_draws()
+    with bar(4, "bench policy", "part") as progress:
+        progress.set_postfix_str("chunk latency")
+        figures = chunk_latency(draws)
+        progress.update(1)
+        progress.set_postfix_str("DiT time, batch 1")
+        tiny = policy.load_config("core_tiny")
+        small = dit_ratios(tiny, batch=1, cond_len=None, rounds=100)
+        progress.update(1)
+        progress.set_postfix_str(f"DiT time, {draws} draws")
+        at_draws = dit_ratios(tiny, batch=draws, cond_len=None, rounds=100)
+        progress.update(1)
+        progress.set_postfix_str("hidden-1024 DiT, batch 8")
+        torch.set_num_threads(LARGE_THREADS)
+        large = dit_ratios(large_config(), batch=8, cond_len=LARGE_COND, rounds=5)
+        progress.update(1)
     figures.update({"core_over_dense_flops": small["flops"], "paper_bound": small["bound"],
                     "core_over_dense_time": small["time"],
+                    "core_over_dense_time_draws": at_draws["time"], "draws": draws,
                     "core_over_dense_time_large": large["time"],
                     "paper_bound_large": large["bound"],
+                    "expert_read_ms_large": large["expert_read_ms"],
+                    "memory_floor_large": large["memory_floor"],
                     "threads": INFERENCE_THREADS, "threads_large": LARGE_THREADS})
     return figures
 
