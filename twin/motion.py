@@ -180,14 +180,6 @@ class CartesianPlanner:
             q = np.column_stack([np.interp(u_new, u_old, q[:, j]) for j in range(14)])
         return JointTrajectory(t0, self.sample_dt, q)
 
-    def tcp_error(self, q14: np.ndarray, targets: Sequence[Pose | None]) -> list[float]:
-        """Position error (m) of each TCP at q14 against targets (nan where None)."""
-        got = self.tcp_poses(q14)
-        return [
-            float(np.linalg.norm(g.pos - t.pos)) if t is not None else float("nan")
-            for g, t in zip(got, targets, strict=True)
-        ]
-
 
 class _Track:
     """One arm's timeline as a function of time: (target SE3, gripper opening)."""

@@ -42,29 +42,6 @@ NO_HARDWARE = (
 )
 
 
-def preflight(cfg: RobotConfig) -> None:
-    """Hardware configured and its driver importable, without opening anything."""
-    if not cfg.real.driver or not cfg.real.device:
-        raise RobotError(NO_HARDWARE)
-    module_name, sep, cls_name = cfg.real.driver.partition(":")
-    if not sep or not module_name or not cls_name:
-        raise RobotError(
-            f"aloha_real: driver '{cfg.real.driver}' is malformed: write it as "
-            "package.module:ClassName"
-        )
-    import importlib.util
-
-    try:
-        found = importlib.util.find_spec(module_name) is not None
-    except (ImportError, ValueError):
-        found = False
-    if not found:
-        raise RobotError(
-            f"aloha_real: driver module '{module_name}' is not installed: install its SDK "
-            "or fix real.driver"
-        )
-
-
 class RealBackend:
     def __init__(
         self,

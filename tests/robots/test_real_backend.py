@@ -162,16 +162,6 @@ def test_use_before_connect_is_a_clear_error():
         robot.read()
 
 
-def test_preflight_fails_fast_without_opening_anything():
-    from robots.aloha.real_backend import preflight
-
-    with pytest.raises(RobotError, match="no hardware configured"):
-        preflight(load_robot_config("aloha_real"))
-    with pytest.raises(RobotError, match="'robots_missing_sdk' is not installed"):
-        preflight(real_cfg(driver="robots_missing_sdk:Arm", device="x"))
-    preflight(real_cfg(driver="tests.robots.fake_driver:FakeDriver", device="x"))
-
-
 def test_the_twins_scripted_policy_is_refused_on_hardware():
     robot = RealBackend(real_cfg(), driver=FakeDriver())
     with pytest.raises(RobotError, match="--policy"):
