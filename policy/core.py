@@ -61,23 +61,33 @@ class Experts(nn.Module):
         self.w1 = nn.Parameter(torch.empty(n, dim, hidden))
         self.w2 = nn.Parameter(torch.empty(n, hidden, dim))
         self.register_buffer("ids", torch.arange(n), persistent=False)
+        # row offsets inside one expert's block of the stacked weights (per_token)
+        self.register_buffer("rows_in", torch.arange(dim), persistent=False)
+        self.register_buffer("rows_hidden", torch.arange(hidden), persistent=False)
         for w in (self.w1, self.w2):  # nn.Linear's default init, per expert
             nn.init.uniform_(w, -(w.shape[1] ** -0.5), w.shape[1] ** -0.5)
 
     def forward(self, x: torch.Tensor, e: torch.Tensor) -> torch.Tensor:
         """x [N, dim] LN'd tokens, e [N] their experts -> E_e(x) [N, dim]."""
         if torch.compiler.is_compiling():
-            return self.gathered(x, e)
+            return self.per_token(x, e)
         e_sorted, order = torch.sort(e, stable=True)
         offs = torch.searchsorted(e_sorted, self.ids, right=True, out_int32=True)
         h = gelu(F.grouped_mm(x[order], self.w1, offs=offs))
         y = F.grouped_mm(h, self.w2, offs=offs)
         return torch.empty_like(y).index_copy_(0, order, y)
 
-    def gathered(self, x: torch.Tensor, e: torch.Tensor) -> torch.Tensor:
-        # indexed weight gather: traceable by torch.compile (grouped_mm's fake kernel wants
-        # bf16), but it copies k weight matrices, so eager uses grouped_mm
-        return torch.bmm(gelu(torch.bmm(x[:, None], self.w1[e])), self.w2[e])[:, 0]
+    def per_token(self, x: torch.Tensor, e: torch.Tensor) -> torch.Tensor:
+        """The same FFNs as weighted sums of each token's expert rows (embedding bags).
+
+        Traceable by torch.compile (grouped_mm's CPU fake kernel wants bf16) and copies no
+        weights, but it reads one expert's weights per token where grouped_mm reads each
+        used expert once, so eager runs grouped_mm."""
+        E, D, H = self.w1.shape
+        rows = torch.add(self.rows_in, e[:, None], alpha=D)  # token i: rows e_i*D ... +D-1
+        h = gelu(F.embedding_bag(rows, self.w1.view(E * D, H), mode="sum", per_sample_weights=x))
+        rows = torch.add(self.rows_hidden, e[:, None], alpha=H)
+        return F.embedding_bag(rows, self.w2.view(E * H, D), mode="sum", per_sample_weights=h)
 
     def load_ffn(self, ffn: FeedForward, ids: range) -> None:
         """Copy a dense FFN into experts `ids` (the dense -> CoRE conversion)."""

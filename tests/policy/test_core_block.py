@@ -127,3 +127,18 @@ def test_rho_one_single_expert_is_the_dense_block():
     assert torch.all(r.p == 1.0) and torch.all(r.pi == 1.0)
     ref, _ = dense(h, ctx)
     torch.testing.assert_close(out, ref, rtol=1e-5, atol=1e-5)
+
+
+def test_per_token_dispatch_is_the_grouped_one():
+    # Experts.per_token (what torch.compile traces) computes the same E_e(x) per token as
+    # the grouped GEMMs eager runs, whatever the routing (an expert may get no token)
+    from policy.core import Experts
+
+    torch.manual_seed(0)
+    ex = Experts(5, 16, 24)
+    x = torch.randn(9, 16)
+    for e in (torch.tensor([3, 0, 3, 1, 0, 3, 1, 0, 0]), torch.full((9,), 4)):
+        want = torch.stack([ex.w2[j].T @ torch.nn.functional.gelu(ex.w1[j].T @ x[i])
+                            for i, j in enumerate(e.tolist())])
+        torch.testing.assert_close(ex(x, e), want)
+        torch.testing.assert_close(ex.per_token(x, e), want)
