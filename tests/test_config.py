@@ -87,3 +87,14 @@ def test_missing_file(tmp_path):
 def test_unknown_named_config_lists_choices():
     with pytest.raises(UserError, match="choose one of .*fold"):
         config.named_config("tasks", "folding")
+
+
+def test_task_prompts_are_the_twins_instructions():
+    # The stack feeds the policy its task config's prompt; a twin task states its own
+    # (twin.World.task.prompt): they must not drift apart
+    import twin.tasks
+    from stack.run_config import load_run_config
+
+    for name in twin.tasks.names():
+        task = load_run_config("aloha_twin", name).task
+        assert task.prompt == twin.tasks.task_class(name).prompt, name
