@@ -7,15 +7,17 @@ thread only waits); the large figures use both cores.
 
 - chunk_ms_p50/p99: one `core_tiny` chunk (encode once + K Euler steps, batch 1);
   rtc_chunk_ms_p50: the same with real-time-chunking guidance; dense_chunk_ms_p50:
-  `dense_tiny` (the RGB-only dense baseline); draws_rtc_chunk_ms_p50: what `stack run`
-  computes per chunk with the shipped fold checkpoint (`draws` flow samples, guided).
+  `dense_tiny` (the RGB-only dense baseline); shipped_rtc_chunk_ms_p50: the chunk
+  `stack run` computes with the shipped fold checkpoint (its horizon and its
+  `shipped_draws` flow samples, guided).
 - core_over_dense_flops: Action-DiT FLOPs of one velocity evaluation, counted with
   torch's FlopCounterMode, of `core_tiny` against its dense twin (the same config with
   `dense: true`, fed the same condition sequence); paper_bound = 1 - (1 - rho) eta, with
   eta the share of the dense twin's counted FLOPs in the blocks CoRE replaces.
 - core_over_dense_time: the same two Action DiTs' wall time, batch 1.
-  core_over_dense_time_draws: the same at the batch the shipped fold checkpoint runs
-  (`draws` flow samples per chunk, one encoded observation: what `stack run` computes).
+  core_over_dense_time_shipped: the same for the shipped fold checkpoint's config
+  against its dense twin, at its draws per chunk (one encoded observation, as the
+  runtime samples them).
 - core_over_dense_time_large / paper_bound_large: the LIBERO-scale Action DiT (16 layers,
   hidden 1024, cross-attention dim 2560) at batch 8 against its dense twin, on a random
   condition sequence of Qwen3-VL width (no VLM weights are needed for the DiT's cost).
@@ -31,7 +33,6 @@ thread only waits); the large figures use both cores.
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 
 import numpy as np
@@ -46,7 +47,7 @@ from stack.policies import INFERENCE_THREADS
 from stack.progress import bar
 from stack.run_config import load_run_config
 
-LARGE_THREADS = 2  # the large DiT at batch 8 is compute-bound: every core helps
+LARGE_THREADS = 2  # the large DiT's GEMMs and its weight streaming both use every core
 # LIBERO scale: 2 cameras x 7 x 7 merged Qwen3-VL patches, ~30 text tokens, and
 # 2 x 8 x 8 depth tokens from the 28-px conv projector: L_c = 256
 LARGE_COND = 256
@@ -77,20 +78,22 @@ def _timed(fn) -> float:
     return (time.perf_counter() - t) * 1e3
 
 
-def chunk_latency(draws: int, rounds: int = 30) -> dict:
-    core, dense = policy.load("core_tiny", seed=0), policy.load("dense_tiny", seed=0)
-    shipped = policy.load("core_tiny", seed=0, overrides={"samples": draws})
-    obs = _obs(core)
-    prev = core.infer(obs, seed=0)["actions"]
-    H = core.horizon
-    w = np.zeros(H, np.float32)
+def _guide(p: policy.Policy, obs: dict) -> dict:
+    """An RTC guide toward the policy's previous chunk, as the executor sends it."""
+    w = np.zeros(p.horizon, np.float32)
     w[:4] = 1.0  # frozen: the steps that run while inferring (4 x 20 ms)
     w[4:10] = np.linspace(1.0, 0.0, 8)[1:-1]  # soft decay, then free
-    guide = {"actions": prev, "weights": w, "max_weight": 5.0}
+    return {"actions": p.infer(obs, seed=0)["actions"], "weights": w, "max_weight": 5.0}
+
+
+def chunk_latency(shipped: policy.Policy, rounds: int = 30) -> dict:
+    core, dense = policy.load("core_tiny", seed=0), policy.load("dense_tiny", seed=0)
+    obs = _obs(core)
+    guide, shipped_guide = _guide(core, obs), _guide(shipped, obs)
     runs = {"core": lambda i: core.infer(obs, seed=i),
             "rtc": lambda i: core.infer(obs, seed=i, guide=guide),
             "dense": lambda i: dense.infer(obs, seed=i),
-            "draws": lambda i: shipped.infer(obs, seed=i, guide=guide)}
+            "shipped": lambda i: shipped.infer(obs, seed=i, guide=shipped_guide)}
     for i in range(3):  # warm-up (allocator, first-call costs)
         for f in runs.values():
             f(i)
@@ -100,7 +103,7 @@ def chunk_latency(draws: int, rounds: int = 30) -> dict:
             t[k].append(_timed(lambda f=f, i=i: f(i)))
     return {"chunk_ms_p50": _median(t["core"]), "chunk_ms_p99": float(np.percentile(t["core"], 99)),
             "rtc_chunk_ms_p50": _median(t["rtc"]), "dense_chunk_ms_p50": _median(t["dense"]),
-            "draws_rtc_chunk_ms_p50": _median(t["draws"])}
+            "shipped_rtc_chunk_ms_p50": _median(t["shipped"])}
 
 
 def _dit_pair(core_cfg: policy.PolicyConfig, batch: int, cond_len: int | None, seed: int = 0):
@@ -114,8 +117,8 @@ def _dit_pair(core_cfg: policy.PolicyConfig, batch: int, cond_len: int | None, s
             dit = ActionDiT(cfg, cross_dim(cfg)).eval().requires_grad_(False)
         out.append(dit)
     dc = cross_dim(core_cfg)
-    if cond_len is None:  # the real condition of core_tiny: encode one observation
-        p = policy.load(core_cfg.name, seed=seed)
+    if cond_len is None:  # the real condition of an embedded policy: encode one observation
+        p = policy.Policy(policy.build(core_cfg, seed=seed))
         obs = _obs(p)
         m = p.model
         images = torch.from_numpy(np.stack([obs["images"][c] for c in p.cameras]))[None]
@@ -168,28 +171,27 @@ def dit_ratios(core_cfg: policy.PolicyConfig, batch: int, cond_len: int | None,
             "memory_floor": 1.0 - eta + max(rho * eta, read_ms / dense_ms)}
 
 
-def shipped_draws(task: str = "fold") -> int:
-    """Flow samples per chunk of the task's default checkpoint (1 if none ships)."""
+def shipped_policy(task: str = "fold") -> policy.Policy:
+    """The task's default checkpoint (`core_tiny` at a random init while none ships)."""
     spec = load_run_config("aloha_twin", task).task.default_policy
-    path = REPO_ROOT / spec / "config.json"
-    if not path.exists():
-        return 1
-    return int(json.loads(path.read_text())["config"].get("samples", 1))
+    path = REPO_ROOT / spec
+    return policy.load(path) if (path / "config.json").exists() else policy.load("core_tiny")
 
 
 def run() -> dict:
     torch.set_num_threads(INFERENCE_THREADS)
-    draws = shipped_draws()
+    shipped = shipped_policy()
+    draws = shipped.config.samples
     with bar(4, "bench policy", "part") as progress:
         progress.set_postfix_str("chunk latency")
-        figures = chunk_latency(draws)
+        figures = chunk_latency(shipped)
         progress.update(1)
         progress.set_postfix_str("DiT time, batch 1")
         tiny = policy.load_config("core_tiny")
         small = dit_ratios(tiny, batch=1, cond_len=None, rounds=100)
         progress.update(1)
-        progress.set_postfix_str(f"DiT time, {draws} draws")
-        at_draws = dit_ratios(tiny, batch=draws, cond_len=None, rounds=100)
+        progress.set_postfix_str("DiT time, shipped checkpoint")
+        at_shipped = dit_ratios(shipped.config, batch=draws, cond_len=None, rounds=100)
         progress.update(1)
         progress.set_postfix_str("hidden-1024 DiT, batch 8")
         torch.set_num_threads(LARGE_THREADS)
@@ -197,7 +199,8 @@ def run() -> dict:
         progress.update(1)
     figures.update({"core_over_dense_flops": small["flops"], "paper_bound": small["bound"],
                     "core_over_dense_time": small["time"],
-                    "core_over_dense_time_draws": at_draws["time"], "draws": draws,
+                    "core_over_dense_time_shipped": at_shipped["time"],
+                    "shipped_draws": draws, "shipped_horizon": shipped.horizon,
                     "core_over_dense_time_large": large["time"],
                     "paper_bound_large": large["bound"],
                     "expert_read_ms_large": large["expert_read_ms"],
