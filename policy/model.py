@@ -97,6 +97,17 @@ class CoreVLA(nn.Module):
         images uint8 [B, n_cam, S, S, 3]; state normalized [B, state_dim]; z_mod [B] in {0,1};
         depth [B, n_cam, S, S] metres (needed when any z_mod = 1).
         """
+        cond, valid, g, z_mod = self.condition(images, z_mod, depth, prompts, ids, id_mask)
+        prep = self.dit.prepare(cond, valid, g, z_mod, state)
+        prep["z_mod"] = z_mod
+        return prep
+
+    def condition(self, images: torch.Tensor, z_mod: torch.Tensor,
+                  depth: torch.Tensor | None = None, prompts: list[str] | None = None,
+                  ids: torch.Tensor | None = None, id_mask: torch.Tensor | None = None
+                  ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The condition sequence C, its valid keys, the intent g, and z_mod as used (0 for
+        a model without depth): what every DiT layer attends to and routes by."""
         vl = self.backbone(images, prompts, ids, id_mask)
         g = self.intent(vl)
         if self.depth is None:
@@ -111,9 +122,7 @@ class CoreVLA(nn.Module):
             m_valid = z_mod.bool()[:, None].expand(z_m.shape[:2])
             cond = torch.cat([z_m, cond], dim=1)
             valid = torch.cat([m_valid, valid], dim=1)
-        prep = self.dit.prepare(cond, valid, g, z_mod, state)
-        prep["z_mod"] = z_mod
-        return prep
+        return cond, valid, g, z_mod
 
     def velocity(self, x: torch.Tensor, tau: torch.Tensor, prep: dict
                  ) -> tuple[torch.Tensor, list[Routing]]:

@@ -124,11 +124,8 @@ def _dit_pair(core_cfg: policy.PolicyConfig, batch: int, cond_len: int | None, s
         images = torch.from_numpy(np.stack([obs["images"][c] for c in p.cameras]))[None]
         depth = torch.from_numpy(np.stack([obs["depth"][c] for c in p.cameras]))[None]
         with torch.no_grad():
-            vl = m.backbone(images, [obs["prompt"]])
-            cond = torch.cat([m.depth(depth), vl.tokens], 1)
-            valid = torch.cat([torch.ones(1, cond.shape[1] - vl.tokens.shape[1], dtype=torch.bool),
-                               vl.valid], 1)
-            g_vec = m.intent(vl)
+            cond, valid, g_vec, _ = m.condition(images, torch.ones(1, dtype=torch.long), depth,
+                                                [obs["prompt"]])
         state = m.norm_state(torch.from_numpy(obs["state"])[None])
     else:
         cond = torch.randn(batch, cond_len, dc, generator=g)
