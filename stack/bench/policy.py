@@ -42,7 +42,7 @@ import policy
 from policy.dit import ActionDiT, repeat_prep
 from policy.flops import count_flops
 from policy.params import cross_dim
-from stack.paths import REPO_ROOT
+from stack import policies
 from stack.policies import INFERENCE_THREADS
 from stack.progress import bar
 from stack.run_config import load_run_config
@@ -169,10 +169,10 @@ def dit_ratios(core_cfg: policy.PolicyConfig, batch: int, cond_len: int | None,
 
 
 def shipped_policy(task: str = "fold") -> policy.Policy:
-    """The task's default checkpoint (`core_tiny` at a random init while none ships)."""
-    spec = load_run_config("aloha_twin", task).task.default_policy
-    path = REPO_ROOT / spec
-    return policy.load(path) if (path / "config.json").exists() else policy.load("core_tiny")
+    """The task's default policy as `stack run` picks it, when it is a checkpoint
+    (`core_tiny` at a random init while the scripted expert is the default)."""
+    choice = policies.choose(None, load_run_config("aloha_twin", task).task.default_policy, task)
+    return policy.load(choice.spec) if choice.kind == "checkpoint" else policy.load("core_tiny")
 
 
 def run() -> dict:

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import json
 import os
 import resource
 import tempfile
@@ -37,6 +36,7 @@ from stack.robot_factory import load_robot_config
 from stack.step import ChunkEvent, StepRecord
 
 if TYPE_CHECKING:
+    from policy.configs import PolicyConfig
     from twin.sensors import CameraSensors
 
 ROUNDS = 3
@@ -45,34 +45,15 @@ FRAMES = 100  # recorded steps for ms_per_frame
 CONTROL_DT = 0.02
 
 
-@dataclasses.dataclass(frozen=True)
-class ChunkPayload:
-    """What a fold run records per chunk with the shipped policy: its rows, how often a
-    chunk comes (the executor's replan), and its routing report's shape."""
-
-    rows: int
-    replan: int
-    layers: tuple[int, ...]
-    tokens: int
-    selected: int
-    n_general: int
-    n_modality: int
-
-
 @functools.lru_cache(maxsize=1)
-def chunk_payload() -> ChunkPayload:
-    import policy
-    from policy.configs import from_dict
+def shipped_chunks() -> tuple[PolicyConfig, int]:
+    """What a fold run records per chunk with the shipped policy: its config (rows, routing
+    report's shape) and the executor's replan for it (how often a chunk comes)."""
+    from stack.bench.policy import shipped_policy
     from stack.executor.config import load_executor_config
-    from stack.paths import REPO_ROOT
 
-    spec = load_yaml(named_config("tasks", "fold")).get("default_policy", "")
-    path = REPO_ROOT / str(spec) / "config.json"  # the config alone: no weights are loaded
-    cfg = (from_dict(json.loads(path.read_text())["config"]) if path.exists()
-           else policy.load_config("core_tiny"))  # while no checkpoint ships
-    return ChunkPayload(cfg.horizon, load_executor_config().replan_steps(cfg.horizon),
-                        tuple(cfg.routed_layers), cfg.num_action_tokens, cfg.k_selected,
-                        cfg.n_general, cfg.n_modality)
+    cfg = shipped_policy().config
+    return cfg, load_executor_config().replan_steps(cfg.horizon)
 
 
 def run(rounds: int = ROUNDS, steps_per_round: int = STEPS_PER_ROUND, seed: int = 0) -> dict:
@@ -209,15 +190,16 @@ def _step(world, cams: CameraSensors, rng, step: int) -> StepRecord:
     obs = Observation(t, q, world.qvel14(), frames)
     target = q + 0.002 * np.sin(step * 0.1)
     chunk = None
-    c = chunk_payload()
-    if step % c.replan == 0:  # a chunk's worth of data, as the shipped policy returns it
+    c, replan = shipped_chunks()
+    if step % replan == 0:  # a chunk's worth of data, as the shipped policy returns it
         routing = [
-            {"layer": k, "selected": np.sort(rng.choice(c.tokens, c.selected, replace=False)),
-             "experts": rng.integers(0, c.n_general + c.n_modality, c.selected),
+            {"layer": k,
+             "selected": np.sort(rng.choice(c.num_action_tokens, c.k_selected, replace=False)),
+             "experts": rng.integers(0, c.n_experts, c.k_selected),
              "n_general": c.n_general, "n_modality": c.n_modality}
-            for k in c.layers
+            for k in c.routed_layers
         ]
-        actions = np.repeat(target[None].astype(np.float32), c.rows, axis=0)
+        actions = np.repeat(target[None].astype(np.float32), c.horizon, axis=0)
         chunk = ChunkEvent(actions, step, step + 2, 0.03, routing)
     health = {
         f"{c}/{s}": {"state": "ok", "score": 1.0, "reason": ""}
