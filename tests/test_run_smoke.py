@@ -65,30 +65,16 @@ def test_run_writes_summary_and_recording(task, policy, note, tmp_path, capsys):
 
 
 def test_same_seed_same_commands(tmp_path):
-    """Determinism: two runs of one seed send the same commands (sim clock)."""
+    """Determinism: two runs of one seed send the same commands (sim clock); another
+    seed (another scene layout) sends others, so the digest is not a constant."""
     runs = []
-    for i in range(2):
+    for i, seed in enumerate((5, 5, 6)):
         out = tmp_path / f"r{i}"
-        assert (
-            main(
-                [
-                    "run",
-                    "--robot",
-                    "aloha_twin",
-                    "--task",
-                    "pick_vegetables",
-                    "--seed",
-                    "5",
-                    "--out",
-                    str(out),
-                    "--set",
-                    "task.episode_s=0.6",
-                    *FAST,
-                ]
-            )
-            == 0
-        )
+        argv = ["run", "--robot", "aloha_twin", "--task", "pick_vegetables", "--seed", str(seed),
+                "--out", str(out), "--set", "task.episode_s=0.6", *FAST]
+        assert main(argv) == 0
         (episode,) = list(out.iterdir())
         runs.append(json.loads((episode / "summary.json").read_text()))
     keys = ("command_digest", "score", "steps", "safety_events")
     assert [runs[0][k] for k in keys] == [runs[1][k] for k in keys]
+    assert runs[2]["command_digest"] != runs[0]["command_digest"]

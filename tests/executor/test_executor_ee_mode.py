@@ -29,6 +29,17 @@ def gripper_poses(model, q14) -> np.ndarray:
     return out
 
 
+def rotation_error(a: np.ndarray, b: np.ndarray) -> float:
+    """The angle (rad) between two orientations given as rotation vectors."""
+    qa, qb, qd = np.zeros(4), np.zeros(4), np.zeros(4)
+    for q, rv in ((qa, a), (qb, b)):
+        angle = np.linalg.norm(rv)
+        mujoco.mju_axisAngle2Quat(q, rv / angle if angle > 0 else np.array([1.0, 0, 0]), angle)
+    mujoco.mju_negQuat(qa, qa)
+    mujoco.mju_mulQuat(qd, qa, qb)
+    return float(2 * np.arccos(min(1.0, abs(qd[0]))))
+
+
 def test_frame_targets_are_reached_within_the_limits(desc, arms_model):
     goal_q = np.asarray(desc.home, float).copy()
     goal_q[[0, 1, 4, 7, 8, 11]] += [0.3, 0.2, -0.2, -0.25, 0.15, 0.2]
@@ -36,6 +47,8 @@ def test_frame_targets_are_reached_within_the_limits(desc, arms_model):
     goal = gripper_poses(arms_model, goal_q)
     start = gripper_poses(arms_model, desc.home)
     assert np.abs(goal - start)[[0, 1, 2, 7, 8, 9]].max() > 0.03  # a real move
+    for arm in (slice(3, 6), slice(10, 13)):  # and a real turn of each gripper
+        assert rotation_error(start[arm], goal[arm]) > 0.2
 
     ex = Executor(ExecutorConfig(mode="ee", strategy="open_loop", replan=50), desc, arms_model)
     ex.reset(desc.home)
@@ -44,6 +57,8 @@ def test_frame_targets_are_reached_within_the_limits(desc, arms_model):
     q = np.array(cmds)
     reached = gripper_poses(arms_model, q[-1])
     np.testing.assert_allclose(reached[[0, 1, 2, 7, 8, 9]], goal[[0, 1, 2, 7, 8, 9]], atol=5e-3)
+    for arm in (slice(3, 6), slice(10, 13)):
+        assert rotation_error(reached[arm], goal[arm]) < 0.02
     np.testing.assert_allclose(q[-1, [6, 13]], 0.2, atol=1e-6)
     v = np.abs(np.diff(q, axis=0)) / 0.02
     assert np.all(v <= np.asarray(desc.vmax) * ex.cfg.smoothing.velocity_scale * (1 + 1e-6))

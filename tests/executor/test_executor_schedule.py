@@ -80,11 +80,16 @@ def test_auto_latency_is_the_median_of_warm_calls_not_the_cold_spike(monkeypatch
     assert lat.planned_steps == 5
 
 
-def test_executor_latency_from_config_and_from_timing_a_policy(desc, arms_model):
+def test_executor_latency_from_config_and_from_timing_a_policy(desc, arms_model, monkeypatch):
+    import stack.executor.schedule as schedule
+
     ex = Executor(
         ExecutorConfig(latency=LatencyConfig(seconds=0.3)), desc, arms_model, chunk_rows=17
     )
     assert ex.latency_s() == pytest.approx(0.3)
+
+    now = [0.0]  # the policy's calls advance this clock: 2 s cold, then 0.08-0.12 s
+    monkeypatch.setattr(schedule.time, "perf_counter", lambda: now[0])
 
     class SlowPolicy:
         image_size = 32
@@ -92,10 +97,12 @@ def test_executor_latency_from_config_and_from_timing_a_policy(desc, arms_model)
 
         def infer(self, obs, z_mod=1, seed=0, guide=None):
             assert obs["images"]["cam_high"].shape == (32, 32, 3)
+            now[0] += (2.0, 0.12, 0.08, 0.1)[SlowPolicy.calls]
             SlowPolicy.calls += 1
             return {"actions": np.zeros((17, 14), np.float32)}
 
     ex = Executor(
         ExecutorConfig(latency=LatencyConfig(seconds="auto")), desc, arms_model, chunk_rows=17
     )
-    assert ex.latency_s(SlowPolicy()) >= 0.0 and SlowPolicy.calls == 4
+    assert ex.latency_s(SlowPolicy()) == pytest.approx(0.1) and SlowPolicy.calls == 4
+    assert ex.latency_s() == pytest.approx(0.1)  # calibrated once, then kept

@@ -10,6 +10,7 @@ import torch
 
 import policy
 from policy.errors import PolicyError
+from robots.aloha.description import load_description
 from tests.policy.conftest import make_batch, make_obs, small_config, small_model
 
 
@@ -30,11 +31,17 @@ def test_infer_contract():
 
 
 def test_random_init_chunks_are_near_home():
+    """An untrained policy's chunks sit around the robot's home pose: its normalization
+    prior is the description's home (arms) and the grippers' mid-range."""
     p = policy.load("core_tiny", seed=0)
-    cfg = p.config
-    a = p.infer(make_obs(cfg), seed=0)["actions"]
-    home = p.model.action_mean.numpy()
-    assert np.abs(a - home).max() < 3.0  # the right ballpark, in radians
+    home = load_description().home
+    mean, std = p.model.action_mean.numpy(), p.model.action_std.numpy()
+    arms = [i for i in range(14) if i not in (6, 13)]
+    np.testing.assert_allclose(mean[arms], home[arms], atol=1e-6)
+    np.testing.assert_allclose(mean[[6, 13]], 0.5)
+    assert np.all((std > 0.1) & (std < 0.5))  # rad (arms), gripper opening (grippers)
+    a = p.infer(make_obs(p.config), seed=0)["actions"]
+    assert np.abs((a - mean) / std).max() < 5.0  # noise-scale draws, not a drift away
 
 
 @pytest.mark.parametrize("bad, msg", [
