@@ -67,6 +67,62 @@ def test_text_positions_and_hidden_size():
     assert (vl2.tokens[vl.text] - vl.tokens[vl.text]).abs().max() > 1e-4
 
 
+def test_intent_pools_the_instruction_not_the_chat_template():
+    """C_text of a templated input (eq. text_intent_pooling): the instruction's tokens,
+    not the role and end-of-turn tokens around it, nor images or padding."""
+    bb = QwenVLBackbone(tiny_qwen())
+    IM_START, IM_END, USER, NL, PAD = 250, 251, 252, 253, 0
+    instr = [5, 17, 42]
+    turn = [IM_START, USER, NL, START, IMG, IMG, END, START, IMG, END, *instr, IM_END, NL]
+    ids = torch.tensor([turn + [PAD, PAD], [PAD, PAD] + turn])  # right- and left-padded
+    mask = (torch.arange(ids.shape[1]) < len(turn)).long().expand(2, -1).clone()
+    mask[1] = mask[0].flip(0)
+    got = bb.instruction_mask(ids, mask, IM_END)
+    first = turn.index(END, 7) + 1
+    want = torch.zeros_like(got)
+    want[0, first : first + 3] = True
+    want[1, 2 + first : 2 + first + 3] = True
+    assert torch.equal(got, want)
+    # an empty instruction marks nothing (g falls back to zeros, not the template)
+    empty = [IM_START, USER, NL, START, IMG, END, IM_END, NL]
+    assert not bb.instruction_mask(torch.tensor([empty]), torch.ones(1, len(empty)), IM_END).any()
+
+
+def test_qwen_refuses_prompt_ids_and_names_a_missing_processor(tmp_path):
+    from tokenizers import Tokenizer, models, pre_tokenizers
+    from transformers import PreTrainedTokenizerFast, Qwen2VLImageProcessorPil
+
+    bb = QwenVLBackbone(tiny_qwen())
+    images = torch.zeros(1, 2, 64, 64, 3, dtype=torch.uint8)
+    with pytest.raises(PolicyError, match="'prompt' strings, not 'prompt_ids'"):
+        bb(images, None, torch.ones(1, 4, dtype=torch.long), torch.ones(1, 4))
+    # A saved Qwen3-VL directory with processor files: this install may lack what its
+    # video processor needs (torchvision); loading then keeps the weights and says why.
+    from transformers import Qwen3VLForConditionalGeneration
+
+    Qwen3VLForConditionalGeneration(bb.model.config).save_pretrained(tmp_path)
+    special = ["<|im_start|>", "<|im_end|>", "<|vision_start|>", "<|vision_end|>",
+               "<|image_pad|>", "<|video_pad|>"]
+    tk = Tokenizer(models.WordLevel({t: i for i, t in enumerate(["<unk>", *special, "fold"])},
+                                    unk_token="<unk>"))
+    tk.pre_tokenizer = pre_tokenizers.WhitespaceSplit()
+    PreTrainedTokenizerFast(tokenizer_object=tk, unk_token="<unk>", pad_token="<unk>",
+                            additional_special_tokens=special).save_pretrained(tmp_path)
+    Qwen2VLImageProcessorPil(patch_size=16, merge_size=2).save_pretrained(tmp_path)
+    (tmp_path / "video_preprocessor_config.json").write_text(
+        '{"video_processor_type": "Qwen3VLVideoProcessor"}')
+    (tmp_path / "processor_config.json").write_text('{"processor_class": "Qwen3VLProcessor"}')
+    loaded = QwenVLBackbone.from_pretrained(str(tmp_path))
+    try:
+        import torchvision  # noqa: F401
+    except ImportError:
+        assert loaded.processor is None
+        with pytest.raises(PolicyError, match="no processor .*Torchvision"):
+            loaded(images, ["fold"])
+    else:
+        assert loaded.processor is not None
+
+
 def test_core_vla_on_a_qwen_backbone():
     bb = QwenVLBackbone(tiny_qwen())
     cfg = small_config(backbone="qwen3_vl", qwen_preset="qwen3_vl_4b", uses_depth=False,
