@@ -1,9 +1,10 @@
 """`stack bench twin`: how fast the digital twin runs.
 
 - `physics_realtime_factor` per task: simulated seconds per wall second while the task's
-  scripted expert drives the arms (targets set every 20 ms control step, physics at the
-  task's dt, the scorer updated once per control step), objects included. Planning is done
-  before the clock starts. Median of a few windows of the episode.
+  scripted expert drives the arms (`twin.rollout.run_expert`: targets set every 20 ms
+  control step, physics at the task's dt, the scorer updated once per control step),
+  objects included. The first step, which plans the episode, is not timed. Median of a
+  few windows of the episode.
 - `physics_step_ms` per task: wall time of one physics step in those windows.
 - `render_ms`: the three cameras at 224 x 224, RGB + depth (what a control step with depth
   needs); `render_rgb_ms` and `render_depth_ms` for one stream alone.
@@ -23,6 +24,7 @@ import numpy as np  # noqa: E402
 
 import twin  # noqa: E402
 from twin.depth_noise import DepthNoise  # noqa: E402
+from twin.rollout import run_expert  # noqa: E402
 
 CONTROL_DT = 0.02
 WINDOW_S = 2.0  # simulated seconds per timed window
@@ -32,19 +34,12 @@ RENDER_REPEATS = 15
 
 def _realtime_factor(task: str) -> tuple[float, float]:
     world = twin.make_world(task, render=None, seed=0)
-    expert = world.expert()
-    expert.reset()
-    expert.infer({})  # plans the episode: not part of the physics figure
-    steps_per_window = round(WINDOW_S / CONTROL_DT)
-    factors = []
-    for _ in range(WINDOWS):
-        t0 = time.perf_counter()
-        for k in range(steps_per_window):
-            if k % 8 == 0:
-                chunk = expert.infer({})["actions"]
-            world.set_targets(chunk[k % 8 + 1])
-            world.advance(CONTROL_DT)
-        factors.append(WINDOW_S / (time.perf_counter() - t0))
+    stamps: list[float] = []  # wall clock after each control step
+    steps = round(WINDOW_S / CONTROL_DT)
+    # The first step plans the episode, so the windows start after it.
+    run_expert(world, duration=(WINDOWS * steps + 1) * CONTROL_DT, control_dt=CONTROL_DT,
+               on_step=lambda _: stamps.append(time.perf_counter()))
+    factors = [WINDOW_S / (stamps[(i + 1) * steps] - stamps[i * steps]) for i in range(WINDOWS)]
     rtf = float(np.median(factors))
     return rtf, 1000.0 * world.physics_dt / rtf
 
