@@ -110,6 +110,7 @@ def summarize(
                 "steps": e["steps"],
                 "safety_events": len(e["safety_events"]),
                 "limit_violations": e["limit_violations"],
+                "command_digest": e["command_digest"],  # equals `stack run --seed` of it
             }
             for e in episodes
         ],

@@ -5,11 +5,9 @@ real-time-chunking guidance), with its routing."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
-policy = pytest.importorskip("policy")
-
-from stack.transport.client import connect_policy  # noqa: E402
+import policy
+from stack.transport.client import connect_policy
 
 
 def obs_for(p, seed: int, depth: bool = True) -> dict:

@@ -8,7 +8,6 @@ import time
 
 import pytest
 
-pytest.importorskip("policy")
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from conftest import ServerProcess  # noqa: E402

@@ -8,7 +8,6 @@ import os
 import numpy as np
 import pytest
 
-pytest.importorskip("policy")
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from stack.assemble import prepare, run_one  # noqa: E402
