@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -54,29 +55,23 @@ def test_bad_input_is_one_line_exit_2(argv, message, capsys, tmp_path):
     assert not out.exists() or not any(out.iterdir()), "nothing may be written on bad input"
 
 
-def test_corrupt_checkpoint_is_one_line(capsys, tmp_path):
+@pytest.mark.parametrize("config, says", [
+    ("{not json", "config.json is not valid JSON"),
+    (None, "model.safetensors cannot be read"),  # the shipped config, weights that are junk
+])
+def test_corrupt_checkpoint_is_one_line(capsys, tmp_path, config, says):
     bad = tmp_path / "ckpt"
     bad.mkdir()
     (bad / "model.safetensors").write_bytes(b"this is not a checkpoint")
-    (bad / "config.json").write_text("{not json")
-    assert (
-        main(
-            [
-                "run",
-                "--robot",
-                "aloha_twin",
-                "--task",
-                "fold",
-                "--policy",
-                str(bad),
-                "--out",
-                str(tmp_path / "runs"),
-            ]
-        )
-        == 2
-    )
+    shipped = Path(__file__).parents[1] / "policy/weights/fold_core_tiny/config.json"
+    (bad / "config.json").write_text(config if config is not None else shipped.read_text())
+    argv = ["run", "--robot", "aloha_twin", "--task", "fold", "--policy", str(bad),
+            "--out", str(tmp_path / "runs")]
+    assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert says in err and "re-save it" in err, err
+    assert not (tmp_path / "runs").exists()  # nothing half-written
 
 
 def test_real_process_prints_no_traceback(tmp_path):

@@ -19,6 +19,8 @@ from stack.transport.client import (
     connect_policy,
     parse_spec,
 )
+from stack.transport.codec import decode
+from stack.transport.messages import check_meta
 from stack.transport.server import policy_name, serve_policy
 from stack.transport.session import load_config, open_session
 
@@ -74,7 +76,9 @@ def test_inference_does_not_block_the_server(endpoint):
             replies = list(probe.get(keys.policy_meta("slow"), timeout=2.0))
             answered_in = time.monotonic() - t0
         worker.join()
-        assert replies and replies[0].ok is not None
+        assert len(replies) == 1 and replies[0].ok is not None
+        meta = check_meta(decode(replies[0].ok.payload.to_bytes()))
+        assert (meta["name"], meta["horizon"]) == ("slow", SlowPolicy(7, 0).horizon)
         assert answered_in < 0.5
 
 
