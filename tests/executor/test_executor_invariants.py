@@ -87,11 +87,8 @@ def test_commands_stay_inside_ranges_and_rate_bounds(desc, arms_model, strategy,
     trace = run(cfg, desc, arms_model, SOURCES[name](1), steps=150, delay=3)
     check_bounds(trace, desc, cfg)
     assert not [e for e in trace.events if e.kind.startswith("guard")]  # the guard had no work
-    # no jump at a seam: the step into a new chunk is within the velocity bound
-    v = np.abs(np.diff(trace.commands, axis=0)) / DT
-    for s in trace.seams:
-        if 0 < s < len(trace.commands):
-            assert np.all(v[s - 1] <= np.asarray(desc.vmax) * cfg.smoothing.velocity_scale + 1e-9)
+    # (check_bounds holds every step, so the step into each new chunk too: no seam jump)
+    assert len(trace.seams) >= 20  # the sources' chunks did arrive and take over
     # and the chunks did drive it: it moved a lot
     assert np.ptp(trace.commands[:, ARM], axis=0).max() > 0.5
 
