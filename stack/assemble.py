@@ -56,11 +56,16 @@ def prepare(
     publish: bool = False,
 ) -> RunContext:
     cfg = load_run_config(robot, task, overrides)
+    if not depth and cfg.robot.backend == "twin":
+        # depth off: a twin without depth cameras (nothing rendered, recorded or monitored);
+        # a real robot's depth stream stays up, and z_mod = 0 keeps it from the policy
+        cfg.robot.twin.camera.depth = False
     choice = policies.choose(policy, cfg.task.default_policy, cfg.task.name)
     parsed = parse_faults(faults, cfg.robot.cameras)
     from stack.robot_factory import check_backend
 
-    check_backend(cfg.robot, realtime=realtime)  # aloha_real without hardware fails here
+    # bad twin task parameters, or aloha_real without hardware, fail here
+    check_backend(cfg.robot, cfg.task, realtime=realtime, source=cfg.sources["task"])
     ctx = RunContext(cfg=cfg, choice=choice, faults=parsed, depth=depth, realtime=realtime)
     if choice.kind != "scripted":
         ctx.policy = policies.load(choice, scripted_factory=None, transport=transport)

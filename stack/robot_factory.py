@@ -15,9 +15,12 @@ def load_robot_config(name: str, overrides: list[str] = ()) -> RobotConfig:
     return config.load(RobotConfig, config.named_config("robots", name), list(overrides))
 
 
-def check_backend(cfg: RobotConfig, *, realtime: bool) -> None:
-    """Fail fast, before anything is written: the real robot must be reachable."""
-    if cfg.backend == "real":
+def check_backend(cfg: RobotConfig, task: TaskConfig, *, realtime: bool, source: str = "") -> None:
+    """Fail fast, before anything is written: the twin's task parameters must be valid and
+    the real robot reachable."""
+    if cfg.backend == "twin":
+        _twin_params(task, source)
+    else:
         from robots.aloha.real_backend import RealBackend
 
         robot = RealBackend(cfg)
@@ -27,17 +30,22 @@ def check_backend(cfg: RobotConfig, *, realtime: bool) -> None:
             robot.close()
 
 
+def _twin_params(task: TaskConfig, source: str) -> Any:
+    """The task's `twin:` section as its twin task's Params (checked)."""
+    import twin.tasks
+
+    try:
+        params_cls = twin.tasks.task_class(task.name).Params
+    except ValueError as e:
+        raise UserError(f"task '{task.name}' has no twin: {e}") from None
+    return task_params(params_cls, task, source or f"configs/tasks/{task.name}.yaml")
+
+
 def make_backend(cfg: RobotConfig, task: TaskConfig, *, seed: int, source: str = "") -> Any:
     if cfg.backend == "twin":
-        import twin.tasks
         from robots.aloha.twin_backend import TwinBackend
 
-        try:
-            params_cls = twin.tasks.task_class(task.name).Params
-        except ValueError as e:
-            raise UserError(f"task '{task.name}' has no twin: {e}") from None
-        params = task_params(params_cls, task, source or f"configs/tasks/{task.name}.yaml")
-        return TwinBackend(cfg, task.name, params, seed=seed)
+        return TwinBackend(cfg, task.name, _twin_params(task, source), seed=seed)
     from robots.aloha.real_backend import RealBackend
 
     return RealBackend(cfg)

@@ -34,6 +34,12 @@ BAD = [
     (["run", "--robot", "aloha_twin", "--task", "fold", "--fault", "depth:cam_high:drop"], "fault"),
     (["run", "--robot", "aloha_twin", "--task", "fold", "--fault", "laser:zap@1"], "fault"),
     (["run", "--robot", "aloha_real", "--task", "fold"], "no hardware configured"),
+    (
+        ["run", "--robot", "aloha_twin", "--task", "fold", "--set", "robot.twin.camera.width=0"],
+        "camera.width must be between 8 and 1280",
+    ),
+    (["run", "--robot", "aloha_twin", "--task", "fold", "--set", "task.twin.mass=-1"], "mass -1.0"),
+    (["eval", "--task", "fold", "--set", "task.twin.grid=1"], "grid 1"),
     (["eval", "--task", "fold", "--episodes", "-1"], "at least 1"),
     (["demos", "--task", "fold", "--episodes", "1", "--out", "d", "--perturb", "1"], "[0, 0.2]"),
     (["bench", "gpu"], "invalid choice"),
@@ -52,7 +58,7 @@ def test_bad_input_is_one_line_exit_2(argv, message, capsys, tmp_path):
     assert err.count("\n") == 1, err
     assert message in err
     assert "Traceback" not in err
-    assert not out.exists() or not any(out.iterdir()), "nothing may be written on bad input"
+    assert not out.exists(), "nothing may be written on bad input, not even the folder"
 
 
 @pytest.mark.parametrize("config, says", [

@@ -78,3 +78,22 @@ def test_same_seed_same_commands(tmp_path):
     keys = ("command_digest", "score", "steps", "safety_events")
     assert [runs[0][k] for k in keys] == [runs[1][k] for k in keys]
     assert runs[2]["command_digest"] != runs[0]["command_digest"]
+
+
+def test_no_depth_runs_a_twin_without_depth_cameras(tmp_path):
+    """--no-depth: z_mod = 0 throughout, and no depth is rendered or recorded (the
+    recording's camera views are what the policy could see)."""
+    from stack.recorder import entities as E
+    from stack.recorder.readback import Recording
+
+    out = tmp_path / "runs"
+    argv = ["run", "--robot", "aloha_twin", "--task", "fold", "--seed", "3", "--no-depth",
+            "--out", str(out), "--set", "task.episode_s=0.3", *FAST]
+    assert main(argv) == 0
+    (episode,) = list(out.iterdir())
+    summary = json.loads((episode / "summary.json").read_text())
+    assert summary["depth_available_fraction"] == 0.0 and summary["z_mod_switches"] == 0
+    paths = Recording(episode / "episode.rrd").entity_paths()
+    cams = ("cam_high", "cam_left_wrist", "cam_right_wrist")
+    assert all(E.cam_rgb(c) in paths for c in cams)
+    assert not any(E.cam_depth(c) in paths for c in cams)

@@ -28,6 +28,10 @@ class CameraConfig:
 
     def __post_init__(self) -> None:
         _positive(self.rate_hz, "camera.rate_hz")
+        for name in ("width", "height"):  # what the twin's renderer can make
+            v = getattr(self, name)
+            if not 8 <= v <= 1280:
+                raise ValueError(f"camera.{name} must be between 8 and 1280 pixels, got {v!r}")
 
 
 @dataclass

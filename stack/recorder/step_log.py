@@ -158,20 +158,18 @@ class StepLogger:
         # Cameras run slower than the loop (30 Hz against 50 Hz): each capture is logged
         # once, at the step it arrived; between captures the viewer holds it, as the robot
         # did. A dropout is logged as a Clear, so it shows blank rather than a stale frame.
-        rgb_at, depth_at = E.cam_rgb(cam), E.cam_depth(cam)
-        if frame.rgb is None:
-            self.stream.log(rgb_at, rr.Clear(recursive=False))
-            self.stamps[rgb_at] = None
-        elif self.stamps.get(rgb_at) != frame.rgb_stamp:
-            self.buf.add(rgb_at, "jpeg", step, t, self._jpeg(frame.rgb))
-            self.stamps[rgb_at] = frame.rgb_stamp
-        if frame.depth is None:
-            if self.stamps.get(depth_at, 0.0) is not None:  # depth lost: clear it once
-                self.stream.log(depth_at, rr.Clear(recursive=False))
-            self.stamps[depth_at] = None
-        elif self.stamps.get(depth_at) != frame.depth_stamp:
-            self.buf.add(depth_at, "depth_mm", step, t, _depth_mm(frame.depth))
-            self.stamps[depth_at] = frame.depth_stamp
+        # A stream that never had a frame (a camera without depth) gets no entity at all.
+        for at, image, stamp, kind in ((E.cam_rgb(cam), frame.rgb, frame.rgb_stamp, "jpeg"),
+                                       (E.cam_depth(cam), frame.depth, frame.depth_stamp,
+                                        "depth_mm")):
+            if image is None:
+                if self.stamps.get(at) is not None:  # lost: clear it once
+                    self.stream.log(at, rr.Clear(recursive=False))
+                self.stamps[at] = None
+            elif self.stamps.get(at) != stamp:
+                data = self._jpeg(image) if kind == "jpeg" else _depth_mm(image)
+                self.buf.add(at, kind, step, t, data)
+                self.stamps[at] = stamp
 
     def _jpeg(self, rgb: np.ndarray) -> bytes:
         bgr = cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR)
