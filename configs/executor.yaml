@@ -1,5 +1,6 @@
 # The executor: chunk scheduling -> blending -> mink limits -> ruckig -> guard.
-# Every key can be overridden with --set, e.g. --set strategy=open_loop --set latency.seconds=0.3
+# Every key can be overridden with --set, e.g. --set executor.strategy=open_loop
+# --set executor.latency.seconds=0.3
 strategy: rtc            # open_loop | temporal_ensemble | rtc
 mode: joint              # joint (14 joint targets) | ee (a pose per gripper, see README)
 replan: auto             # steps between chunk requests; auto: half the policy's chunk (8 for 17 rows, 25 for 50)

@@ -250,8 +250,6 @@ def _train(args: argparse.Namespace) -> int:
 def _drill(args: argparse.Namespace) -> int:
     from stack.drill import drill_main
 
-    if not args.names and not args.all_:
-        raise UserError("name the drills to run or pass --all (see `stack drill --help`)")
     return drill_main(args.names, args.all_, args.json, out=args.out, workers=args.workers)
 
 
@@ -286,6 +284,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
+        last = getattr(args, "seed", 0) + getattr(args, "episodes", 1) - 1
+        if last >= 2**31:  # every episode's seed must be a valid seed, not only the first
+            parser.error(f"--seed {args.seed} with --episodes {args.episodes} runs seeds past "
+                         "2^31 - 1: give a smaller --seed")
         handler: Callable[[argparse.Namespace], int] = args.handler
         return handler(args)
     except BAD_INPUT as e:

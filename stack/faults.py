@@ -106,7 +106,9 @@ def _number(spec: str, text: str, what: str) -> float:
 def _when(spec: str, text: str) -> tuple[float, float]:
     if not text:
         raise _bad(spec, "missing the time after '@'")
-    start_text, dash, end_text = text.partition("-")
+    sign = "-" if text.startswith("-") else ""  # a negative start: say so, not "not a number"
+    start_text, dash, end_text = text[len(sign):].partition("-")
+    start_text = sign + start_text
     start = _number(spec, start_text, "start time")
     end = _number(spec, end_text, "end time") if dash else math.inf
     if start < 0:

@@ -1,7 +1,7 @@
 """The configuration of a run: robot, task, executor and safety, each from its YAML.
 
 `--set section.key=value` goes to the section named first (`--set executor.replan=8`,
-`--set task.twin.cloth_size=0.25`); an unknown section or key is one clear error.
+`--set task.twin.size=0.25`); an unknown section or key is one clear error.
 """
 
 from __future__ import annotations

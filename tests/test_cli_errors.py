@@ -40,6 +40,16 @@ BAD = [
     ),
     (["run", "--robot", "aloha_twin", "--task", "fold", "--set", "task.twin.mass=-1"], "mass -1.0"),
     (["eval", "--task", "fold", "--set", "task.twin.grid=1"], "grid 1"),
+    (
+        ["run", "--robot", "aloha_twin", "--task", "fold", "--seed", "2147483647",
+         "--episodes", "2"],
+        "runs seeds past 2^31 - 1",
+    ),
+    (
+        ["run", "--robot", "aloha_twin", "--task", "fold", "--fault", "depth:cam_high:drop@-1"],
+        "start time -1 must be >= 0",
+    ),
+    (["drill"], "the catalog: depth_lost_one"),
     (["eval", "--task", "fold", "--episodes", "-1"], "at least 1"),
     (["demos", "--task", "fold", "--episodes", "1", "--out", "d", "--perturb", "1"], "[0, 0.2]"),
     (["bench", "gpu"], "invalid choice"),
