@@ -14,6 +14,7 @@ from typing import Any
 
 from stack import policies
 from stack.episode import EpisodeParts, run_episode
+from stack.errors import UserError
 from stack.faults import FaultPlan
 from stack.progress import EpisodeProgress
 from stack.run_config import RunConfig, load_run_config
@@ -66,11 +67,31 @@ def prepare(
 
     # bad twin task parameters, or aloha_real without hardware, fail here
     check_backend(cfg.robot, cfg.task, realtime=realtime, source=cfg.sources["task"])
+    dt = 1.0 / cfg.robot.control_hz
+    if round(cfg.task.episode_s / dt) < 1:
+        raise UserError(f"task.episode_s = {cfg.task.episode_s:g} s is shorter than one control "
+                        f"step ({dt:g} s): give at least {dt:g} s")
+    if publish:
+        from stack.transport.session import load_config
+
+        load_config(transport)  # an unknown or bad transport config fails here, not mid-run
     ctx = RunContext(cfg=cfg, choice=choice, faults=parsed, depth=depth, realtime=realtime)
     if choice.kind != "scripted":
         ctx.policy = policies.load(choice, scripted_factory=None, transport=transport)
+        _check_cameras(ctx.policy, choice.label, robot, cfg.robot.cameras)
     ctx.extra.update(transport=transport, publish=publish)
     return ctx
+
+
+def _check_cameras(policy: Any, label: str, robot: str, cameras: list[str]) -> None:
+    """A policy fed by cameras the robot does not have would only ever hold (no frames)."""
+    missing = [c for c in getattr(policy, "cameras", ()) if c not in cameras]
+    if missing:
+        raise UserError(
+            f"policy {label} needs camera {missing[0]!r}, which robot {robot} does not have "
+            f"(its cameras: {', '.join(cameras)}): use a policy trained on these cameras, or "
+            "list the camera in robot.cameras"
+        )
 
 
 def parse_faults(specs: list[str], cameras: list[str]) -> list[str]:

@@ -9,6 +9,7 @@ they are checked exactly like the file itself.
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 import types
 import typing
@@ -32,6 +33,8 @@ def load_yaml(path: Path) -> dict[str, Any]:
         raise UserError(f"config file {path} does not exist: check the name or path") from None
     except OSError as e:
         raise UserError(f"cannot read config file {path}: {e.strerror}") from None
+    except UnicodeDecodeError:
+        raise UserError(f"config file {path} is not UTF-8 text: give a YAML file") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:
@@ -66,11 +69,12 @@ def available(kind: str) -> list[str]:
     return sorted(p.stem for p in d.glob("*.yaml")) if d.is_dir() else []
 
 
-def parse_override(text: str) -> tuple[list[str], Any]:
-    """`a.b.c=value` -> (["a", "b", "c"], value parsed as YAML)."""
+def parse_override(text: str, prefix: str = "") -> tuple[list[str], Any]:
+    """`a.b.c=value` -> (["a", "b", "c"], value parsed as YAML); `prefix` (a run config's
+    section, "executor.") is only for messages, which quote the override as given."""
     key, sep, raw = text.partition("=")
     if not sep or not key or any(not part for part in key.split(".")):
-        raise UserError(f"--set '{text}' is malformed: write --set key.path=value")
+        raise UserError(f"--set '{prefix}{text}' is malformed: write --set key.path=value")
     try:
         value = yaml.safe_load(raw) if raw.strip() else ""
     except yaml.YAMLError:
@@ -80,11 +84,12 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     return key.split("."), value
 
 
-def apply_overrides(data: dict[str, Any], cls: type, overrides: list[str]) -> dict[str, Any]:
+def apply_overrides(data: dict[str, Any], cls: type, overrides: list[str],
+                    prefix: str = "") -> dict[str, Any]:
     """Apply dotted overrides to a raw mapping; a key the dataclass does not have is an error."""
     for text in overrides:
-        path, value = parse_override(text)
-        _check_path(cls, path, text)
+        path, value = parse_override(text, prefix)
+        _check_path(cls, path, prefix + text, prefix)
         node = data
         for part in path[:-1]:
             child = node.get(part)
@@ -96,7 +101,7 @@ def apply_overrides(data: dict[str, Any], cls: type, overrides: list[str]) -> di
     return data
 
 
-def _check_path(cls: Any, path: list[str], text: str) -> None:
+def _check_path(cls: Any, path: list[str], text: str, prefix: str = "") -> None:
     tp = cls
     for i, part in enumerate(path):
         tp = _strip_optional(tp)
@@ -105,7 +110,7 @@ def _check_path(cls: Any, path: list[str], text: str) -> None:
         if dataclasses.is_dataclass(tp):
             fields = {f.name: f for f in dataclasses.fields(tp)}
             if part not in fields:
-                where = ".".join(path[:i]) or "the config"
+                where = prefix + ".".join(path[:i]) if i else prefix.rstrip(".") or "the config"
                 raise UserError(
                     f"--set {text}: unknown key '{part}' in {where}; "
                     f"known keys: {', '.join(fields)}"
@@ -122,9 +127,9 @@ def from_dict(cls: type[T], data: Any, where: str) -> T:
     return _convert(cls, data, where, "")
 
 
-def load(cls: type[T], path: Path, overrides: list[str] = ()) -> T:
+def load(cls: type[T], path: Path, overrides: list[str] = (), prefix: str = "") -> T:
     data = load_yaml(path)
-    apply_overrides(data, cls, list(overrides))
+    apply_overrides(data, cls, list(overrides), prefix)
     return from_dict(cls, data, str(path))
 
 
@@ -162,13 +167,9 @@ def _convert(tp: Any, value: Any, where: str, key: str) -> Any:
         if not isinstance(value, dict):
             raise UserError(f"{at} must be a mapping, got {type(value).__name__}")
         fields = {f.name: f for f in dataclasses.fields(tp)}
-        unknown = set(value) - set(fields)
+        unknown = sorted(map(str, set(value) - set(fields)))  # YAML keys may be numbers
         if unknown:
-            raise UserError(
-                f"{at}: unknown key '{sorted(unknown)[0]}'; known keys: {', '.join(fields)}"
-                if key
-                else f"{where}: unknown key '{sorted(unknown)[0]}'; known keys: {', '.join(fields)}"
-            )
+            raise UserError(f"{at}: unknown key '{unknown[0]}'; known keys: {', '.join(fields)}")
         hints = _hints(tp)
         kwargs = {}
         for name, f in fields.items():
@@ -233,7 +234,14 @@ def _convert(tp: Any, value: Any, where: str, key: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise UserError(f"{at} must be a number, got {value!r}")
-        return float(value)
+        try:
+            number = float(value)
+        except OverflowError:
+            number = math.inf
+        if not math.isfinite(number):  # no config of ours means "forever" by .inf or .nan
+            shown = repr(value) if len(repr(value)) <= 24 else f"{repr(value)[:20]}..."
+            raise UserError(f"{at} must be a finite number, got {shown}")
+        return number
     if tp is str:
         if not isinstance(value, str):
             raise UserError(f"{at} must be a string, got {value!r}")

@@ -381,10 +381,10 @@ def drill_main(names: list[str], all_: bool, json_out: bool, out: str | None = "
     torch.set_num_threads(1)
     out_root = None
     if out is not None:
-        from stack.commands.common import check_writable
+        from stack.commands.common import check_writable, new_dir
 
-        out_root = Path(out) / f"drills_{time.strftime('%Y%m%d-%H%M%S')}"
-        check_writable(out_root)
+        check_writable(Path(out))
+        out_root = new_dir(Path(out), "drills_{stamp}")
     runs = run_drills(plans, out_root, workers=workers or os.cpu_count() or 1)
     if json_out:
         print(json.dumps(report(runs)))

@@ -106,9 +106,7 @@ def _number(spec: str, text: str, what: str) -> float:
 def _when(spec: str, text: str) -> tuple[float, float]:
     if not text:
         raise _bad(spec, "missing the time after '@'")
-    sign = "-" if text.startswith("-") else ""  # a negative start: say so, not "not a number"
-    start_text, dash, end_text = text[len(sign):].partition("-")
-    start_text = sign + start_text
+    start_text, dash, end_text = _split_range(text)
     start = _number(spec, start_text, "start time")
     end = _number(spec, end_text, "end time") if dash else math.inf
     if start < 0:
@@ -116,6 +114,15 @@ def _when(spec: str, text: str) -> tuple[float, float]:
     if end <= start:
         raise _bad(spec, f"end time {end:g} must be after the start time {start:g}")
     return start, end
+
+
+def _split_range(text: str) -> tuple[str, str, str]:
+    """START[-END] at the dash between the two numbers: not a leading sign (a negative
+    start gets its own message) nor an exponent's sign (1e-3)."""
+    for i in range(1, len(text)):
+        if text[i] == "-" and text[i - 1] not in "eE":
+            return text[:i], "-", text[i + 1 :]
+    return text, "", ""
 
 
 def parse_fault(spec: str, cameras: Sequence[str] = CAMERAS) -> Fault:
@@ -163,7 +170,7 @@ def parse_fault(spec: str, cameras: Sequence[str] = CAMERAS) -> Fault:
 def _joint(spec: str, target: str) -> str:
     if target == "*" or target in JOINTS:
         return target
-    if target.isdigit() and int(target) < len(JOINTS):
+    if target.isascii() and target.isdigit() and int(target) < len(JOINTS):
         return JOINTS[int(target)]
     raise _bad(spec, f"unknown joint '{target}' (0..13, a name such as left_elbow, or *)")
 

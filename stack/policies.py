@@ -46,6 +46,9 @@ def choose(spec: str | None, task_default: str, task_name: str) -> PolicyChoice:
                 f"restore it or pass --policy"
             )
         return PolicyChoice(str(path), "checkpoint", Path(spec).name, note="default checkpoint")
+    if not spec.strip():
+        raise UserError("--policy is empty: give a checkpoint path, 'scripted', a policy config "
+                        "name or zenoh:ENDPOINT (or leave it out for the task's default)")
     if spec == SCRIPTED:
         return PolicyChoice(SCRIPTED, "scripted", SCRIPTED)
     if spec.startswith(REMOTE_PREFIX):

@@ -113,7 +113,7 @@ def load_run_config(robot: str, task: str, overrides: list[str] = ()) -> RunConf
     for name, section in SECTIONS.items():
         path = _section_path(name, section, chosen.get(name))
         cls = section.cls()
-        values[name] = config.load(cls, path, [f"{o}" for o in by_section[name]])
+        values[name] = config.load(cls, path, by_section[name], prefix=f"{name}.")
         sources[name] = str(path)
     if values["task"].name != task and Path(task).suffix not in (".yaml", ".yml"):
         raise UserError(

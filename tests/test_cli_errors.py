@@ -8,6 +8,7 @@ import pytest
 
 from stack.cli import main
 
+RUN = ["run", "--robot", "aloha_twin", "--task", "fold"]
 BAD = [
     (["run", "--robot", "aloha_moon", "--task", "fold"], "unknown robot 'aloha_moon'"),
     (["run", "--robot", "aloha_twin", "--task", "juggle"], "unknown task 'juggle'"),
@@ -50,6 +51,21 @@ BAD = [
         "start time -1 must be >= 0",
     ),
     (["drill"], "the catalog: depth_lost_one"),
+    ([*RUN, "--set", "task.episode_s=.nan"], "'episode_s' must be a finite number"),
+    ([*RUN, "--set", "task.settle_s=1e400"], "'settle_s' must be a finite number"),
+    ([*RUN, "--set", "task.episode_s=0.001"], "shorter than one control step"),
+    ([*RUN, "--set", "robot.cameras=[cam_high]"], "needs camera 'cam_left_wrist'"),
+    ([*RUN, "--set", "safety.bogus=1"], "--set safety.bogus=1: unknown key 'bogus' in safety"),
+    ([*RUN, "--policy", ""], "--policy is empty"),
+    ([*RUN, "--transport", "nope", "--publish"], "unknown transport 'nope'"),
+    ([*RUN, "--set", "robot.control_hz=7"], "not a multiple of twin.physics_dt"),  # at connect
+    ([*RUN, "--fault", "joints:\u00b2:spike=0.5@1"], "unknown joint"),
+    ([*RUN, "--fault", "depth:cam_high:drop@1e-3-1e400"], "end time"),
+    (
+        ["run", "--robot", "aloha_real", "--task", "fold", "--set",
+         "robot.real.driver=collections:OrderedDict", "--set", "robot.real.device=x"],
+        "has no open()",
+    ),
     (["eval", "--task", "fold", "--episodes", "-1"], "at least 1"),
     (["demos", "--task", "fold", "--episodes", "1", "--out", "d", "--perturb", "1"], "[0, 0.2]"),
     (["bench", "gpu"], "invalid choice"),
@@ -110,3 +126,27 @@ def test_real_process_prints_no_traceback(tmp_path):
     )
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0 and "Traceback" not in r.stderr
+
+
+def test_a_file_that_is_not_text_is_one_line(capsys, tmp_path):
+    binary = tmp_path / "robot.yaml"
+    binary.write_bytes(b"\xff\xfe\x00 not text")
+    out = tmp_path / "runs"
+    for argv in (["run", "--robot", str(binary), "--task", "fold"],
+                 [*RUN, "--set", f"robot.description={binary}"]):
+        assert main([*argv, "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "is not UTF-8 text" in err, err
+    assert not out.exists()
+
+
+def test_an_episode_refused_at_its_start_leaves_no_folder(capsys, tmp_path):
+    """A fault that puts the first reading out of range: the robot does not start, and
+    the earlier contents of --out are untouched."""
+    out = tmp_path / "runs"
+    (out / "earlier").mkdir(parents=True)
+    argv = ["run", "--robot", "aloha_twin", "--task", "pick_vegetables", "--policy", "scripted",
+            "--fault", "joints:left_gripper:spike=0.5@0", "--out", str(out)]
+    assert main(argv) == 2
+    assert "outside its range" in capsys.readouterr().err
+    assert [p.name for p in out.iterdir()] == ["earlier"]

@@ -45,6 +45,10 @@ def test_loads_nested_typed_values(tmp_path):
         ("steps: 3\n", "missing required key 'name'"),
         ("name: [unclosed\n", "not valid YAML at line 2"),
         ("- just\n- a list\n", "must hold a mapping"),
+        ("name: x\n1: 2\nfoo: 3\n", "unknown key '1'"),  # keys of mixed types
+        ("name: x\ninner: {gain: .nan}\n", "'inner.gain' must be a finite number"),
+        ("name: x\nweights: [1, .inf]\n", "'weights[1]' must be a finite number"),
+        ("name: x\ninner: {gain: " + "9" * 400 + "}\n", "'inner.gain' must be a finite number"),
     ],
 )
 def test_bad_files_are_one_clear_error(tmp_path, text, message):

@@ -258,10 +258,12 @@ def _load(path: Path) -> AlohaDescription:
                          f"`description`") from None
     except yaml.YAMLError:
         raise RobotError(f"description {path} is not valid YAML: fix its syntax") from None
+    except UnicodeDecodeError:
+        raise RobotError(f"description {path} is not UTF-8 text: give a YAML file") from None
     if not isinstance(data, dict):
         raise RobotError(f"description {path} must hold a mapping of keys")
     known = [f.name for f in dataclasses.fields(DescriptionConfig)]
-    unknown = sorted(set(data) - set(known))
+    unknown = sorted(map(str, set(data) - set(known)))
     if unknown:
         raise RobotError(f"description {path}: unknown key '{unknown[0]}'; "
                          f"known keys: {', '.join(known)}")

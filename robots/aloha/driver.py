@@ -58,6 +58,9 @@ class Driver(Protocol):
     def close(self) -> None: ...
 
 
+DRIVER_METHODS = ("open", "read_joints", "read_camera", "write_joints", "close")
+
+
 def load_driver(spec: str, device: str, args: dict[str, Any]) -> Driver:
     """Instantiate `package.module:ClassName` as `ClassName(device=device, **args)`."""
     module_name, sep, cls_name = spec.partition(":")
@@ -72,6 +75,11 @@ def load_driver(spec: str, device: str, args: dict[str, Any]) -> Driver:
     cls = getattr(module, cls_name, None)
     if cls is None:
         raise ValueError(f"driver module '{module_name}' has no class '{cls_name}'")
+    # A Protocol is not checked at runtime: say which method is missing now, not mid-run.
+    missing = [m for m in DRIVER_METHODS if not callable(getattr(cls, m, None))]
+    if missing:
+        raise ValueError(f"driver '{spec}' has no {missing[0]}(): it must implement "
+                         f"{', '.join(DRIVER_METHODS)} (robots/aloha/driver.py: Driver)")
     return cls(device=device, **args)
 
 

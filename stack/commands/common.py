@@ -1,11 +1,15 @@
-"""What several subcommands share: the `--set` option and the output-folder check."""
+"""What several subcommands share: the `--set` option and the output folders."""
 
 from __future__ import annotations
 
 import argparse
+import shutil
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
-from stack.errors import UserError
+from stack.errors import BAD_INPUT, UserError
 
 
 def add_overrides(p: argparse.ArgumentParser, what: str = "a config key") -> None:
@@ -30,3 +34,33 @@ def check_writable(root: Path) -> None:
         raise UserError(
             f"cannot write to output folder {root}: {e.strerror}; pick another --out"
         ) from None
+
+
+def new_dir(root: Path, name: str) -> Path:
+    """Create `<root>/<name>`, its `{stamp}` the time, and return it; a name taken (another
+    run in the same second, in this process or another) gets a suffix: nothing earlier is
+    overwritten."""
+    base = root / name.replace("{stamp}", time.strftime("%Y%m%d-%H%M%S"))
+    path, n = base, 1
+    while True:
+        try:
+            path.mkdir(parents=True)  # atomic: exactly one caller creates a given name
+            return path
+        except FileExistsError:
+            n += 1
+            path = base.with_name(f"{base.name}_{n}")
+
+
+@contextmanager
+def output_folder(root: Path) -> Iterator[Path]:
+    """Check that `root` can be written, and make it; if bad input (found only once work
+    began, e.g. when the robot connects) stops the command, a folder this command made is
+    removed again: nothing half-written."""
+    existed = root.exists()
+    check_writable(root)
+    try:
+        yield root
+    except BAD_INPUT:
+        if not existed:
+            shutil.rmtree(root, ignore_errors=True)
+        raise

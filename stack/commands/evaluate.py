@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from stack import assemble
-from stack.commands.common import check_writable
+from stack.commands.common import new_dir, output_folder
 from stack.commands.run import episode_dir
 from stack.parallel import run_seeds
 from stack.progress import bar
@@ -45,8 +45,12 @@ def eval_command(args: argparse.Namespace) -> int:
         publish=getattr(args, "publish", False),
     )
     ctx = assemble.prepare(**kwargs)  # validates everything before any work starts
-    root = Path(args.out)
-    check_writable(root)
+    with output_folder(Path(args.out)) as root:
+        return _evaluate(ctx, kwargs, root, args)
+
+
+def _evaluate(ctx: assemble.RunContext, kwargs: dict[str, Any], root: Path,
+              args: argparse.Namespace) -> int:
     seeds = [args.seed + i for i in range(args.episodes)]
     workers = min(args.workers or os.cpu_count() or 1, len(seeds))
     fn = partial(eval_episode, str(root) if args.record else None)
@@ -61,7 +65,7 @@ def eval_command(args: argparse.Namespace) -> int:
     progress.close()
 
     report = summarize(ctx, [results[s] for s in seeds], args, time.monotonic() - t0)
-    eval_dir = root / f"eval_{time.strftime('%Y%m%d-%H%M%S')}_{ctx.task_name}"
+    eval_dir = new_dir(root, f"eval_{{stamp}}_{ctx.task_name}")
     write_json_atomic(eval_dir / "eval.json", report)
     if args.json:
         print(json.dumps(report))

@@ -3,24 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
-import time
 from pathlib import Path
 
 from stack import assemble
-from stack.commands.common import check_writable
+from stack.commands.common import new_dir, output_folder
+from stack.errors import BAD_INPUT
 from stack.summary import write_json_atomic
 
 
 def episode_dir(root: Path, task: str, seed: int) -> Path:
-    """`<root>/<time>_<task>_s<seed>`: never overwrites an earlier episode."""
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    base = root / f"{stamp}_{task}_s{seed}"
-    path, n = base, 1
-    while path.exists():
-        n += 1
-        path = base.with_name(f"{base.name}_{n}")
-    return path
+    """`<root>/<time>_<task>_s<seed>`, created: never overwrites an earlier episode."""
+    return new_dir(root, f"{{stamp}}_{task}_s{seed}")
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -35,21 +30,21 @@ def run_command(args: argparse.Namespace) -> int:
         transport=args.transport,
         publish=getattr(args, "publish", False),
     )
-    root = Path(args.out)
-    check_writable(root)
     rows = []
-    for i in range(args.episodes):
-        seed = args.seed + i
-        out_dir = episode_dir(root, ctx.task_name, seed)
-        summary = assemble.run_one(
-            ctx,
-            seed,
-            out_dir,
-            record=True,
-            progress_desc=f"episode {i + 1}/{args.episodes} seed {seed}",
-        )
-        write_json_atomic(out_dir / "summary.json", summary)
-        rows.append((out_dir, summary))
+    with output_folder(Path(args.out)) as root:
+        for i in range(args.episodes):
+            seed = args.seed + i
+            out_dir = episode_dir(root, ctx.task_name, seed)
+            try:
+                summary = assemble.run_one(
+                    ctx, seed, out_dir, record=True,
+                    progress_desc=f"episode {i + 1}/{args.episodes} seed {seed}",
+                )
+            except BAD_INPUT:  # refused while setting up: no half episode is left behind
+                shutil.rmtree(out_dir, ignore_errors=True)
+                raise
+            write_json_atomic(out_dir / "summary.json", summary)
+            rows.append((out_dir, summary))
     print_table(rows, ctx.policy_note)
     return 0
 

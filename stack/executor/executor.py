@@ -121,7 +121,7 @@ class Executor:
         if np.any(outside > START_TOLERANCE):
             i = int(np.argmax(outside))
             raise UserError(
-                f"the robot starts with {JOINT_NAMES[i]} at {q[i]:.3f}, outside its range "
+                f"the robot starts with {JOINT_NAMES[i]} at {q[i]:.4g}, outside its range "
                 f"[{lo[i]:.3f}, {hi[i]:.3f}]: move it inside or fix the robot description"
             )
         self._hold_pose = np.clip(q, lo, hi)  # a reading just past a bound: hold the bound
