@@ -60,7 +60,7 @@ class DatasetInfo:
     def read(root: Path) -> DatasetInfo:
         path = Path(root) / "dataset.json"
         try:
-            data = json.loads(path.read_text())
+            data = json.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise UserError(
                 f"{root} is not a demo dataset (no dataset.json): run `stack demos`"
@@ -69,6 +69,12 @@ class DatasetInfo:
             raise UserError(
                 f"{path} is unreadable ({e}): regenerate it with `stack demos`"
             ) from None
+        except UnicodeDecodeError:
+            raise UserError(f"{path} is not UTF-8 text: regenerate it with `stack demos`") from None
+        if not isinstance(data, dict):
+            raise UserError(
+                f"{path} is not a JSON object of dataset fields: regenerate it with `stack demos`"
+            )
         if data.get("format") != FORMAT or data.get("version") != VERSION:
             raise UserError(
                 f"{path}: format {data.get('format')} v{data.get('version')} is not "

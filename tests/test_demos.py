@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from stack.cli import main
 from stack.dataset import DatasetInfo, complete_episodes, load_episode
@@ -86,6 +87,41 @@ def test_demos_refuse_a_different_dataset_folder(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "another twin scene" in err and scene in err and err.count("\n") == 1
     assert DatasetInfo.read(out).scene == scene  # nothing rewritten
+
+
+def _demos_argv(out, *extra):
+    return ["demos", "--task", "pick_vegetables", "--episodes", "1", "--out", str(out),
+            "--image-size", "32", "--workers", "1", *extra, *FAST]
+
+
+@pytest.mark.parametrize(
+    "setting, match",
+    [
+        ("task.settle_s=.nan", "settle_s"),  # the run config: checked when it loads
+        ("robot.twin.depth_noise.params.bogus=1", "twin.depth_noise"),  # when the twin builds
+    ],
+)
+def test_demos_refused_write_nothing(setting, match, tmp_path, capsys):
+    out = tmp_path / "demos"
+    assert main(_demos_argv(out, "--set", setting)) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("stack: error: ") and err.count("\n") == 1 and match in err
+    assert not out.exists()  # no folder, no dataset.json
+
+
+@pytest.mark.parametrize(
+    "content, match",
+    [(b"[1]", "is not a JSON object"), (b"\xff\xfe{}", "is not UTF-8 text")],
+)
+def test_demos_refuse_a_folder_with_a_bad_dataset_json(content, match, tmp_path, capsys):
+    out = tmp_path / "demos"
+    out.mkdir()
+    (out / "dataset.json").write_bytes(content)
+    assert main(_demos_argv(out)) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and match in err and "stack demos" in err
+    assert (out / "dataset.json").read_bytes() == content  # left as it was
+    assert [p.name for p in out.iterdir()] == ["dataset.json"]
 
 
 def test_perturbed_demos_push_the_arms_and_keep_the_experts_clean_targets(tmp_path):

@@ -96,7 +96,6 @@ def demos_command(args: argparse.Namespace) -> int:
     )
     ctx = assemble.prepare(**kwargs)
     root = Path(args.out)
-    check_writable(root)
     info = DatasetInfo(
         FORMAT,
         VERSION,
@@ -118,6 +117,7 @@ def demos_command(args: argparse.Namespace) -> int:
                 f"{root} holds a different dataset ({_differences(old, info)}): "
                 "pick another --out"
             )
+    check_writable(root)  # only now: a command refused above leaves no folder behind
     info.write(root)
 
     have = len(complete_episodes(root))

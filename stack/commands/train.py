@@ -60,10 +60,11 @@ def train_command(args: argparse.Namespace) -> int:
         if not Path(d).is_dir():
             raise UserError(f"--data {d} is not a folder: pass a `stack demos` dataset")
     out = Path(args.out)
-    check_writable(out)
     meta = {"trained_by": "stack train", "command": _command_line(args), "config_file": str(path)}
     run = prepare(cfg, list(args.data), out, args.resume, meta)
     try:
+        # Only now, with the data, config and --out checked: a rejected run makes no folder.
+        check_writable(out)
         if run.place.main:
             n_params = sum(p.numel() for p in run.model.parameters()) / 1e6
             eps = sum(d["episodes"] for d in run.meta["data"])

@@ -9,9 +9,12 @@ in the policy config; `policy_overrides` changes them (or any size) for one run.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Literal
+
+import torch
 
 from stack import config as stack_config
 
@@ -57,6 +60,13 @@ class TrainConfig:
             if not ok:
                 raise ValueError(msg)
 
+        # First: inf passes the range checks below and NaN fails them with a misleading
+        # message; either one trains the weights into NaN.
+        for f in fields(self):
+            v = getattr(self, f.name)
+            nums = v if isinstance(v, tuple) else (v,)
+            finite = all(math.isfinite(x) for x in nums if isinstance(x, float))
+            need(finite, f"{f.name} must be a finite number, got {v}")
         need(self.steps >= 1, "steps must be >= 1")
         need(self.batch >= 1, "batch must be >= 1")
         for name in ("lr_action", "lr_backbone", "lr_base"):
@@ -81,9 +91,20 @@ class TrainConfig:
             self.val_every >= 1 and self.val_batches >= 1, "val_every and val_batches must be >= 1"
         )
         need(
-            self.device == "auto" or self.device == "cpu" or self.device.startswith("cuda"),
-            "device must be auto, cpu, cuda or cuda:N",
+            _is_device(self.device),
+            f"device must be auto, cpu, cuda or cuda:N (N >= 0), not {self.device!r}",
         )
+
+
+def _is_device(name: str) -> bool:
+    """auto, or a CPU or CUDA device string that torch parses ('cuda:-1' and 'cudaX' do not)."""
+    if name == "auto":
+        return True
+    try:
+        dev = torch.device(name)
+    except RuntimeError:
+        return False
+    return dev.type == "cuda" or (dev.type == "cpu" and dev.index is None)
 
 
 def load_train_config(name: str, overrides: list[str] = ()) -> tuple[TrainConfig, Path]:

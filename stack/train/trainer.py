@@ -30,7 +30,7 @@ from stack.train.augment import random_shift, sensor_holes, state_noise
 from stack.train.config import TrainConfig
 from stack.train.data import BatchOrder, DemoData
 from stack.train.distributed import Place, setup
-from stack.train.metrics import MetricsLog
+from stack.train.metrics import METRICS, MetricsLog
 from stack.train.optim import make_optimizer, set_lr
 
 # Keys that may change between a run and its resume (they do not change what is learned).
@@ -145,6 +145,22 @@ def _check_resume(doc: dict, cfg: TrainConfig, data: list[dict], path: Path) -> 
         )
 
 
+def _check_out(out: Path, have: list[Path], resume: bool) -> None:
+    """Refuse to train over an earlier run's results unless continuing it."""
+    if not have and (out / "final").exists():
+        # Its step checkpoints are gone: a resume would start over and replace final/.
+        raise UserError(
+            f"{out} holds a finished training run (final/) but no checkpoints/step_* to "
+            f"resume from: choose another --out (--set init={out / 'final'} trains on from it)"
+        )
+    earlier = have[-1].name if have else METRICS if (out / METRICS).exists() else None
+    if earlier and not resume:
+        raise UserError(
+            f"{out} already holds a training run ({earlier}): pass --resume "
+            "to continue it, or choose another --out"
+        )
+
+
 @dataclasses.dataclass
 class Run:
     """What one training run is made of (rank 0 holds the writers)."""
@@ -172,11 +188,7 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool, me
             f"pick a multiple of {place.world}"
         )
     have = ckpt.step_dirs(out)
-    if have and not resume:
-        raise UserError(
-            f"{out} already holds a training run ({have[-1].name}): pass --resume "
-            "to continue it, or choose another --out"
-        )
+    _check_out(out, have, resume)
     pcfg = policy_config(cfg)
     data = DemoData(
         data_roots,

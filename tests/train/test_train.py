@@ -242,7 +242,7 @@ def test_bad_input_is_one_clear_error(case, match, dataset, tmp_path):
     with pytest.raises(UserError, match=match) as err:
         train_command(args(data, config, tmp_path / "out", *sets))
     assert "\n" not in str(err.value)
-    assert not (tmp_path / "out" / "checkpoints").exists()  # nothing half-written
+    assert not (tmp_path / "out").exists()  # nothing half-written, not even the folder
 
 
 def test_ema_warms_up_then_holds_its_decay():
