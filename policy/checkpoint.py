@@ -31,8 +31,9 @@ def save_checkpoint(model: CoreVLA, out: str | Path, stats: dict | None = None,
     tensors = {k: v.detach().contiguous().cpu() for k, v in model.state_dict().items()}
     tmp_w, tmp_c = out / (WEIGHTS + ".tmp"), out / (CONFIG + ".tmp")
     save_file(tensors, str(tmp_w))
-    tmp_c.write_text(json.dumps({"format": FORMAT, "config": model.cfg.to_dict(),
-                                 "stats": model.stats(), "meta": meta or {}}, indent=1))
+    info = {"format": FORMAT, "config": model.cfg.to_dict(), "stats": model.stats(),
+            "meta": meta or {}}
+    tmp_c.write_text(json.dumps(info, indent=1), encoding="utf-8")
     tmp_w.replace(out / WEIGHTS)  # nothing half-written: rename once both are complete
     tmp_c.replace(out / CONFIG)
     return out
@@ -50,14 +51,25 @@ def load_checkpoint(path: str | Path) -> tuple[CoreVLA, dict]:
     if not (d / CONFIG).is_file():
         raise PolicyError(f"no checkpoint at {d}: expected {CONFIG} and {WEIGHTS} there")
     try:
-        info = json.loads((d / CONFIG).read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError):
+        info = json.loads((d / CONFIG).read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise PolicyError(f"checkpoint {d}/{CONFIG} is not UTF-8 text: re-save it") from None
+    except json.JSONDecodeError:
         raise PolicyError(f"checkpoint {d}/{CONFIG} is not valid JSON: re-save it") from None
+    except OSError as e:
+        raise PolicyError(f"cannot read checkpoint {d}/{CONFIG}: {e.strerror}") from None
     if not isinstance(info, dict) or info.get("format") != FORMAT:
         raise PolicyError(
             f"checkpoint {d} has format {info.get('format') if isinstance(info, dict) else None!r},"
             f" this code reads {FORMAT!r}: convert or re-train it"
         )
+    # Valid JSON can still hold the wrong shapes (a hand edit, another tool's file).
+    for key in ("config", "stats", "meta"):
+        if not isinstance(info.get(key, {}), dict):
+            raise PolicyError(
+                f"checkpoint {d}/{CONFIG}: '{key}' must be a JSON object {{...}}, got "
+                f"{json.dumps(info[key])[:40]}: restore the file or re-save the checkpoint"
+            )
     cfg = from_dict(info.get("config", {}), where=f"checkpoint {d}")
     if not (d / WEIGHTS).is_file():
         raise PolicyError(f"checkpoint {d} has no {WEIGHTS}: copy the whole directory")

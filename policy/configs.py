@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -113,8 +114,11 @@ def _coerce(key: str, value: Any, default: Any, where: str) -> Any:
     return value
 
 
-def from_dict(data: dict[str, Any], where: str = "policy config") -> PolicyConfig:
+def from_dict(data: Mapping[str, Any], where: str = "policy config") -> PolicyConfig:
     """Build and validate a config from a plain mapping (YAML or a checkpoint's JSON)."""
+    if not isinstance(data, Mapping):
+        raise PolicyError(f"{where}: must be a mapping of config keys (e.g. {{'horizon': 50}}), "
+                          f"got {type(data).__name__}: pass one")
     kw = {}
     for key, value in data.items():
         if key not in _FIELDS:
@@ -168,9 +172,13 @@ def available() -> list[str]:
 
 def _read_yaml(path: Path) -> dict[str, Any]:
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise PolicyError(f"policy config {path} is not UTF-8 text: save it as UTF-8") from None
     except yaml.YAMLError:
         raise PolicyError(f"policy config {path} is not valid YAML: fix its syntax") from None
+    except OSError as e:
+        raise PolicyError(f"cannot read policy config {path}: {e.strerror}") from None
     if not isinstance(data, dict):
         raise PolicyError(f"policy config {path} must hold a mapping of keys")
     return data

@@ -53,6 +53,10 @@ def choose(spec: str | None, task_default: str, task_name: str) -> PolicyChoice:
         return PolicyChoice(SCRIPTED, "scripted", SCRIPTED)
     if spec.startswith(REMOTE_PREFIX):
         return PolicyChoice(spec, "remote", spec)
+    if spec.endswith((".yaml", ".yml")):  # a policy config file: an untrained model
+        if not Path(spec).is_file():
+            raise UserError(f"policy config '{spec}' does not exist: check the path")
+        return PolicyChoice(spec, "config", spec)
     if "/" in spec or spec.endswith((".safetensors", ".json")) or Path(spec).exists():
         if not Path(spec).exists():
             raise UserError(f"checkpoint '{spec}' does not exist: check the path")
