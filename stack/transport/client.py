@@ -102,6 +102,11 @@ class RemotePolicy:
             ) from None
         if reply.err is not None:
             message = decode_error(reply.err.payload.to_bytes())
+            if message is None and time.perf_counter() - t0 < 0.9 * self.timeout_s:
+                self.stats["bad_reply"] += 1  # neither ours nor zenoh's deadline
+                raise RemotePolicyError(
+                    f"policy server '{self.name}' answered with an error that is not the "
+                    "stack's protocol: is it a stack policy server?")
             if message is None:  # not the server's: zenoh's own "Timeout" at the deadline
                 self.stats["timeout"] += 1
                 raise PolicyTimeout(
@@ -177,6 +182,7 @@ def _ask_meta(
     selector = keys.policy_meta(name) if name else keys.ALL_POLICY_METAS
     deadline = time.monotonic() + timeout_s
     metas: dict[str, dict] = {}
+    refused: list[str] = []  # what answered but could not be used
     # The link may still be coming up right after open: ask again until the deadline.
     while not metas and time.monotonic() < deadline:
         left = max(0.05, deadline - time.monotonic())
@@ -186,11 +192,20 @@ def _ask_meta(
                 continue
             try:
                 meta = check_meta(decode(reply.ok.payload.to_bytes()))
-            except DecodeError:
+            except DecodeError as e:
+                refused.append(str(e))
+                continue
+            if name is not None and meta["name"] != name:
+                refused.append(f"meta: asked for '{name}', it calls itself '{meta['name']}'")
                 continue
             metas[meta["name"]] = meta
         if not metas:
             time.sleep(0.05)
+    if not metas and refused:
+        raise UserError(
+            f"a policy server at {endpoint} answered with a description this client cannot "
+            f"use ({refused[-1]}): run the same stack version on both sides"
+        )
     if not metas:
         who = f"policy '{name}'" if name else "policy server"
         refused = "" if session.info.peers_zid() else " (nothing accepted the connection)"

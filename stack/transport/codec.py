@@ -125,9 +125,12 @@ def decode(data: bytes | bytearray | memoryview) -> Any:
         raise DecodeError(f"header length {hlen} does not fit a frame of {len(buf)} bytes")
     try:
         header = json.loads(
-            bytes(buf[_PREFIX.size : _PREFIX.size + hlen]), parse_constant=_no_constant
+            bytes(buf[_PREFIX.size : _PREFIX.size + hlen]),
+            parse_constant=_no_constant, parse_float=_finite_float, parse_int=_int64,
         )
-    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as e:
+    except DecodeError:
+        raise
+    except (ValueError, RecursionError) as e:  # JSONDecodeError and UnicodeDecodeError too
         raise DecodeError(f"header is not valid JSON: {e}") from None
     if not isinstance(header, dict) or set(header) != {"tree", "arrays"}:
         raise DecodeError("header must hold exactly 'tree' and 'arrays'")
@@ -141,6 +144,21 @@ def decode(data: bytes | bytearray | memoryview) -> Any:
 
 def _no_constant(name: str) -> Any:
     raise DecodeError(f"header holds {name}, which is not allowed")
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):  # 1e999 parses as inf: no NaN or Inf outside arrays
+        raise DecodeError(f"header holds the number {text[:24]}, which is not finite")
+    return value
+
+
+def _int64(text: str) -> int:
+    # Any larger integer is an attack on whoever does arithmetic with it (a 5000-digit
+    # int makes json raise mid-parse, a 400-digit one overflows float()).
+    if len(text) > 20 or not -(2**63) <= (value := int(text)) < 2**63:
+        raise DecodeError(f"header holds the integer {text[:24]}..., outside 64 bits")
+    return value
 
 
 def _arrays(specs: Any, buf: memoryview, at: int) -> list[np.ndarray]:

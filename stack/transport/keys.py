@@ -17,9 +17,13 @@ import re
 _NAME = re.compile(r"^[A-Za-z0-9_.\-]{1,64}$")
 
 
-def check_name(name: str, what: str = "name") -> str:
+def is_name(name: object) -> bool:
     """A single key chunk: no '/', no wildcards or other key-expression syntax."""
-    if not isinstance(name, str) or not _NAME.match(name):
+    return isinstance(name, str) and _NAME.match(name) is not None
+
+
+def check_name(name: str, what: str = "name") -> str:
+    if not is_name(name):
         raise ValueError(
             f"{what} '{name}' cannot be used in a key: use 1-64 letters, digits, '_', '-' or '.'"
         )

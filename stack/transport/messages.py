@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from stack.transport import keys
 from stack.transport.codec import DecodeError, decode, encode
 
 VERSION = 1
@@ -65,7 +66,10 @@ def check_meta(tree: Any) -> dict[str, Any]:
     _require(isinstance(cams, list) and all(_is_name(c) for c in cams), "meta: bad 'cameras'")
     for key in ("action_dim", "state_dim", "horizon"):
         _require(type(m.get(key)) is int and 0 < m[key] <= 4096, f"meta: bad '{key}'")
-    _require(isinstance(m.get("name"), str), "meta: bad 'name'")
+    _require(keys.is_name(m.get("name")), "meta: bad 'name'")
+    size = m.get("image_size")  # what the client letterboxes every frame to
+    _require(size is None or (type(size) is int and 0 < size <= MAX_IMAGE_SIDE),
+             f"meta: 'image_size' must be a whole number of pixels in 1..{MAX_IMAGE_SIDE}")
     _require(isinstance(m.get("fingerprint"), str), "meta: bad 'fingerprint'")
     _require(isinstance(m.get("supports_guidance"), bool), "meta: bad 'supports_guidance'")
     return m
@@ -174,7 +178,9 @@ def decode_reply(data: bytes, meta: dict[str, Any], request_id: int) -> dict[str
     r = _mapping(decode(data), "reply")
     _require(set(r) == {"v", "id", "fingerprint", "actions", "routing", "timing"},
              "reply: wrong set of fields")
-    _require(r["id"] == request_id, f"reply: answers request {r['id']!r}, not {request_id}")
+    _require(r["v"] == VERSION, f"reply: protocol version {r['v']!r}, expected {VERSION}")
+    _require(type(r["id"]) is int and r["id"] == request_id,
+             f"reply: answers request {r['id']!r}, not {request_id}")
     a = _array(r["actions"], "reply.actions", np.float32, ndim=2)
     rows = meta["horizon"]
     _require(a.shape == (rows, meta["action_dim"]),

@@ -31,10 +31,24 @@ def _pack_array(obj: Any) -> Any:
     return obj
 
 
+# Numeric dtypes only: an object dtype would turn the sender's bytes into pointers.
+_DTYPES = {np.dtype(t).str: np.dtype(t) for t in (
+    np.bool_, np.uint8, np.int8, np.uint16, np.int16, np.uint32, np.int32, np.int64,
+    np.float16, np.float32, np.float64)}
+MAX_MESSAGE_BYTES = 64 * 1024 * 1024  # 3 RGB + 3 depth at 224^2 are ~1 MB
+
+
 def _unpack_array(obj: dict) -> Any:
-    if b"__ndarray__" in obj:
-        return np.ndarray(buffer=obj[b"data"], dtype=np.dtype(obj[b"dtype"]), shape=obj[b"shape"])
-    return obj
+    if b"__ndarray__" not in obj:
+        return obj
+    data, dtype, shape = obj.get(b"data"), obj.get(b"dtype"), obj.get(b"shape")
+    dt = _DTYPES.get(dtype) if isinstance(dtype, str) else None
+    if dt is None or not isinstance(data, bytes):
+        raise ValueError(f"array of dtype {dtype!r}: only numeric arrays are accepted")
+    if not (isinstance(shape, list | tuple) and all(type(d) is int and d >= 0 for d in shape)
+            and int(np.prod(shape, dtype=np.int64)) * dt.itemsize == len(data)):
+        raise ValueError(f"array shape {shape!r} does not match its {len(data)} bytes")
+    return np.frombuffer(data, dtype=dt).reshape(shape)
 
 
 def packb(obj: Any) -> bytes:
@@ -52,7 +66,7 @@ class WebsocketPolicyServer:
                  metadata: dict | None = None):
         self.policy = policy
         self.metadata = metadata or {}
-        self._server = serve(self._handle, host, port, compression=None, max_size=None)
+        self._server = serve(self._handle, host, port, compression=None, max_size=MAX_MESSAGE_BYTES)
         self.port = self._server.socket.getsockname()[1]
         self._thread = threading.Thread(target=self._server.serve_forever, daemon=True)
         self._thread.start()
@@ -72,7 +86,8 @@ class WebsocketPolicyClient:
     def __init__(self, host: str, port: int, timeout_s: float = 5.0):
         self._exit = contextlib.ExitStack()
         self._ws = self._exit.enter_context(
-            connect(f"ws://{host}:{port}", compression=None, max_size=None, open_timeout=timeout_s)
+            connect(f"ws://{host}:{port}", compression=None, max_size=MAX_MESSAGE_BYTES,
+                    open_timeout=timeout_s)
         )
         self._timeout_s = timeout_s
         self.metadata = unpackb(self._ws.recv(timeout=timeout_s))

@@ -90,14 +90,20 @@ class PolicyServer:
         while (item := self._queue.get()) is not None:
             query, arrived = item
             with query:
-                self._answer(query, arrived)
+                try:
+                    self._answer(query, arrived)
+                except Exception as e:  # a bug of ours must not end the serving, ever
+                    self._reject("failed", f"server error: {type(e).__name__}: {e}")
+                    with contextlib.suppress(Exception):
+                        query.reply_err(encode_error(f"policy server '{self.name}' failed on "
+                                                     f"this request: {type(e).__name__}"))
 
     def _answer(self, query: zenoh.Query, arrived: float) -> None:
         t0 = time.perf_counter()
         payload = query.payload
         try:
             req = decode_request(payload.to_bytes() if payload is not None else b"", self.meta)
-        except DecodeError as e:
+        except (DecodeError, ValueError, TypeError, OverflowError) as e:  # whatever it holds
             self._reject("rejected", f"bad request: {e}")
             query.reply_err(encode_error(f"bad request: {e}"))
             return
@@ -140,7 +146,13 @@ class PolicyServer:
         for entity in (self._alive, self._infer_q, self._meta_q):
             with contextlib.suppress(zenoh.ZError):
                 entity.undeclare()
-        self._queue.put(None)
+        # Waiting queries are told, not left to time out; then the worker is told to stop
+        # (the queue is empty now, so this never blocks, even if the worker is stuck).
+        with contextlib.suppress(queue.Empty):
+            while (item := self._queue.get_nowait()) is not None:
+                with item[0] as query, contextlib.suppress(Exception):
+                    query.reply_err(encode_error(f"policy server '{self.name}' is stopping"))
+        self._queue.put_nowait(None)
         self._worker.join(timeout=5.0)
         if self._owns_session:
             self._session.close()

@@ -206,7 +206,7 @@ class RobotWatcher:
                 msg = decode_health(data)
             else:
                 msg = decode_camera(data, stream.rsplit("/", 1)[-1])
-        except DecodeError:
+        except (DecodeError, ValueError, TypeError, OverflowError):  # counted, never raised
             self.rejected[stream] += 1
             return
         self.received[stream] += 1
