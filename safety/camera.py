@@ -25,7 +25,7 @@ import numpy as np
 
 from safety import frames
 from safety.config import DepthConfig, RgbConfig, StreamConfig
-from safety.health import OK, HealthState, check, failed, worst
+from safety.health import FUTURE_TOLERANCE_S, OK, HealthState, check, failed, worst
 
 
 class StreamMonitor:
@@ -58,6 +58,9 @@ class StreamMonitor:
         if frame is not None:
             if not math.isfinite(stamp):
                 self._frame = failed("invalid", "frame without a capture stamp")
+            elif stamp > t + FUTURE_TOLERANCE_S:  # a broken clock: trusting it would make
+                # every later, honest frame look old and stop all checks of this stream
+                self._frame = failed("invalid", f"frame stamped {stamp - t:.3f} s in the future")
             elif not stamp <= self._newest:  # the first frame, or a newer one
                 self._on_new_frame(frame, stamp, q)
             # An older stamp than one already seen is a late frame: it changes nothing.

@@ -35,6 +35,8 @@ class HealthState:
 
 
 OK = HealthState("ok", 1.0)
+# A stamp later than now by more than this is a broken clock, not a fast sensor (s).
+FUTURE_TOLERANCE_S = 0.05
 
 
 def failed(cause: str, reason: str) -> HealthState:

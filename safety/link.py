@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from safety.config import LinkConfig
-from safety.health import OK, HealthState, failed
+from safety.health import FUTURE_TOLERANCE_S, OK, HealthState, failed
 
 
 class LinkMonitor:
@@ -23,6 +23,9 @@ class LinkMonitor:
                 return failed("lost", f"no reply from the robot for {link.last_reply_age_s:.3f} s "
                               f"(limit {limit:g} s)")
         age = t - reading_stamp
+        if age < -FUTURE_TOLERANCE_S:
+            return failed("lost", f"joint reading stamped {-age:.3f} s in the future: the "
+                          "robot's clock is broken")
         if age > limit:
             return failed("lost", f"no new joint reading for {age:.3f} s (limit {limit:g} s)")
         return OK

@@ -75,6 +75,9 @@ def prepare(
         from stack.transport.session import load_config
 
         load_config(transport)  # an unknown or bad transport config fails here, not mid-run
+    # A real robot does not wait for a chunk: its loop keeps the wall clock and its policy
+    # runs on its own worker (DESIGN.md section 3), with or without --realtime.
+    realtime = realtime or cfg.robot.backend == "real"
     ctx = RunContext(cfg=cfg, choice=choice, faults=parsed, depth=depth, realtime=realtime)
     if choice.kind != "scripted":
         ctx.policy = policies.load(choice, scripted_factory=None, transport=transport)

@@ -91,7 +91,8 @@ def _add_episode_args(p: argparse.ArgumentParser, *, robot_default: str | None) 
     p.add_argument(
         "--realtime",
         action="store_true",
-        help="pace the loop on the wall clock with the policy on its own worker",
+        help="pace the loop on the wall clock with the policy on its own worker (always so "
+        "on the real robot)",
     )
     p.add_argument(
         "--transport",

@@ -90,11 +90,15 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
             asking = verdict.probe_policy or (not verdict.hold and ex.wants_chunk(step))
             if asking and not inference.in_flight and not verdict.abort and not failure:
                 pin = _policy_input(obs, parts.prompt, policy, verdict.depth_cams if z_mod else [])
+            if pin is not None and _frame_missing(pin, policy):
+                pin = None  # a camera has no frame yet: ask next step; the monitors judge it
+            if pin is not None:
+                req_z = z_mod if pin["depth"] else 0  # no depth frame this step: RGB only
                 guide = ex.begin_request(step, inference.delay_steps())
                 if not getattr(policy, "supports_guidance", False):
                     guide = None
                 failure = _submit(
-                    inference, Request(step, pin, z_mod, call_seed(seed, step), guide)
+                    inference, Request(step, pin, req_z, call_seed(seed, step), guide)
                 )
                 if failure:
                     ex.cancel_request()
@@ -183,6 +187,11 @@ def _policy_input(obs: Any, prompt: str, policy: Any, depth_cams: list[str]) -> 
     return policy_observation(
         raw, getattr(policy, "image_size", None), getattr(policy, "cameras", None)
     )
+
+
+def _frame_missing(pin: dict, policy: Any) -> bool:
+    """A camera the policy reads gave no image: asking would be refused (or crash it)."""
+    return any(c not in pin["images"] for c in getattr(policy, "cameras", None) or ())
 
 
 def _transient_errors() -> tuple[type[BaseException], ...]:

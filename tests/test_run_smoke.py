@@ -97,3 +97,35 @@ def test_no_depth_runs_a_twin_without_depth_cameras(tmp_path):
     cams = ("cam_high", "cam_left_wrist", "cam_right_wrist")
     assert all(E.cam_rgb(c) in paths for c in cams)
     assert not any(E.cam_depth(c) in paths for c in cams)
+
+
+def test_a_camera_without_a_frame_at_a_request_is_no_crash():
+    """A camera read that gives nothing at the step a chunk is asked for (before the
+    monitors could judge it): the request waits a step (it used to raise out of the
+    policy), and the episode carries on."""
+    import dataclasses
+
+    from stack import assemble
+
+    class DropsOnce:
+        def __init__(self, robot):
+            self._robot, self.reads = robot, 0
+
+        def read(self):
+            obs = self._robot.read()
+            self.reads += 1
+            if self.reads == 10:  # step 8, which asks for the second chunk
+                frame = obs.cams["cam_high"]
+                obs.cams["cam_high"] = dataclasses.replace(frame, rgb=None, depth=None)
+            return obs
+
+        def __getattr__(self, name):
+            return getattr(self._robot, name)
+
+    ctx = assemble.prepare(robot="aloha_twin", task="fold", policy="core_tiny", faults=[],
+                           overrides=["task.episode_s=0.4", *FAST[1::2]], depth=True,
+                           realtime=False)
+    summary = assemble.run_one(ctx, 3, None, record=False, progress_desc=None,
+                               wrap_robot=lambda robot, seed: DropsOnce(robot))
+    assert summary["steps"] == 20 and summary["limit_violations"] == 0
+    assert not [e for e in summary["safety_events"] if e["kind"] in ("watchdog", "safe_hold")]

@@ -182,3 +182,26 @@ def test_the_robots_camera_period_sets_the_staleness_bound():
     fast = make_safety()
     assert fast.monitors._rgb["cam_high"].cfg.period_s == pytest.approx(1 / 30)
     assert slow.monitors._rgb["cam_high"].cfg.period_s == pytest.approx(1 / 15)
+
+
+def test_a_joint_reading_from_the_future_is_a_broken_link():
+    mon = LinkMonitor(LinkConfig(timeout_s=0.1))
+    assert mon.update(1.0, 1.04, LinkHealth(True, 0.01)).ok  # within the clock tolerance
+    lost = mon.update(1.0, 101.0, LinkHealth(True, 0.01))
+    assert lost.failed and "in the future" in lost.reason
+
+
+def test_a_frame_from_the_future_is_invalid_and_blocks_no_later_frame():
+    from safety.camera import RgbMonitor
+    from safety.config import RgbConfig
+
+    rng = np.random.default_rng(0)
+    mon = RgbMonitor("cam_high", RgbConfig(period_s=1 / 30))
+    states = []
+    for k in range(20):
+        t = k / 30
+        stamp = t + 100.0 if k == 5 else t  # one frame from a broken clock
+        frame = rng.integers(0, 256, (64, 64, 3), dtype=np.uint8)
+        states.append(mon.update(t, frame, stamp))
+    assert states[5].failed and "in the future" in states[5].reason
+    assert all(s.ok for s in states[12:])  # honest frames after it are judged, and fine
