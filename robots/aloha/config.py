@@ -58,6 +58,16 @@ class GripperCalibration:
     closed: float
     open: float
 
+    def __post_init__(self) -> None:
+        # The stack's gripper value is (native - closed) / (open - closed): equal ends divide
+        # by zero and every gripper reading becomes NaN or Inf.
+        span = self.open - self.closed
+        if not (math.isfinite(span) and abs(span) >= 1e-9):
+            raise ValueError(
+                "gripper closed and open must be two different finite motor positions, "
+                f"got closed={self.closed!r}, open={self.open!r}"
+            )
+
 
 @dataclass
 class RealConfig:

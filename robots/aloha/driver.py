@@ -13,9 +13,8 @@ SDK's clock if it has its own), so they compare with the backend's `now()`.
 from __future__ import annotations
 
 import importlib
+import queue
 import threading
-from concurrent.futures import Future, ThreadPoolExecutor
-from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -83,46 +82,65 @@ def load_driver(spec: str, device: str, args: dict[str, Any]) -> Driver:
     return cls(device=device, **args)
 
 
+class _Call:
+    def __init__(self, fn, args):
+        self.fn, self.args = fn, args
+        self.done = threading.Event()
+        self.result: tuple[str, Any] = ("error", DriverError("call never ran"))
+
+
 class Channel:
     """One path of calls into the driver, on its own thread, each bounded by a timeout.
 
     While a call is unanswered, no further call is queued behind it: `call` answers at once
     with `busy`, so a stuck SDK costs one thread, not the control loop. Its late answer is
-    kept (see `late_result`) so a slow reply is not lost.
+    kept (see `late_result`) so a slow reply is not lost. The thread is a daemon: a call that
+    never returns must not keep the process from exiting.
     """
 
     def __init__(self, name: str):
         self.name = name
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"aloha-{name}")
-        self._pending: Future | None = None
+        self._queue: queue.SimpleQueue[_Call | None] = queue.SimpleQueue()
+        self._pending: _Call | None = None
         self._lock = threading.Lock()
+        self._closed = False
+        threading.Thread(target=self._work, name=f"aloha-{name}", daemon=True).start()
 
     def call(self, timeout_s: float, fn, *args) -> tuple[str, Any]:
         """('ok', result) | ('timeout', None) | ('busy', None) | ('error', exception)."""
         with self._lock:
-            if self._pending is not None and not self._pending.done():
+            if self._closed:
+                return "error", DriverError(f"channel {self.name} is closed")
+            if self._pending is not None and not self._pending.done.is_set():
                 return "busy", None
-            self._pending = fut = self._pool.submit(fn, *args)
-        try:
-            result = ("ok", fut.result(timeout=timeout_s))
-        except FutureTimeout:
+            self._pending = c = _Call(fn, args)
+        self._queue.put(c)
+        if not c.done.wait(timeout_s):
             return "timeout", None  # stays pending: its late answer is kept
-        except Exception as e:  # the driver's own failure, reported by the caller
-            result = ("error", e)
         with self._lock:
-            if self._pending is fut:
+            if self._pending is c:
                 self._pending = None
-        return result
+        return c.result
 
     def late_result(self) -> tuple[str, Any] | None:
         """The answer of a call that timed out and has finished since, once."""
         with self._lock:
-            fut = self._pending
-            if fut is None or not fut.done():
+            c = self._pending
+            if c is None or not c.done.is_set():
                 return None
             self._pending = None
-        err = fut.exception()
-        return ("error", err) if err else ("ok", fut.result())
+        return c.result
 
     def close(self) -> None:
-        self._pool.shutdown(wait=False, cancel_futures=True)
+        """Stops the thread after its present call (a stuck one is left behind)."""
+        with self._lock:
+            self._closed = True
+        self._queue.put(None)
+
+    def _work(self) -> None:
+        while (c := self._queue.get()) is not None:
+            try:
+                c.result = ("ok", c.fn(*c.args))
+            except BaseException as e:  # the driver's own failure, reported by the caller
+                c.result = ("error", e)
+            c.done.set()

@@ -5,8 +5,10 @@ What this layer guarantees, whatever the driver does:
 - every command is finite, inside the joint ranges and at most `max_step_slack` x vmax x
   the control period away from the previous one (a too-fast command is slowed, never sent);
 - a driver that stops answering costs at most `reply_timeout_s` per call: read() returns the
-  last joint reading (its stamp ages) and no new frames, and link() reports the link lost
-  after `link_timeout_s` without a reply.
+  last joint reading and the last valid frames (their stamps age), and link() reports the
+  link lost after `link_timeout_s` without a reply, or without a write that went through;
+- a reading or frame that is junk or stamped in the future is dropped, never passed on;
+- a call that never returns does not keep the process from exiting (daemon threads).
 Units: the driver's are hardware units (gripper per `grippers.real` in the description or
 `real.gripper` in the config); everything above this file is in stack units.
 """
@@ -35,6 +37,10 @@ from robots.aloha.driver import (
 )
 from robots.aloha.errors import RobotError
 from robots.aloha.interface import CameraFrame, LinkHealth, Observation
+
+# A stamp later than now() by more than this is a broken clock (safety/health.py uses the same):
+# trusting it would make every later, honest reading look old.
+FUTURE_TOLERANCE_S = 0.05
 
 NO_HARDWARE = (
     "aloha_real: no hardware configured: set real.driver and real.device in "
@@ -72,9 +78,15 @@ class RealBackend:
         self._last_reply = float("-inf")
         self._last_cmd: np.ndarray | None = None  # stack units
         self._last_cmd_t = float("-inf")
+        self._write_failing_since: float | None = None  # first failed write since one went
+        self._write_error = ""
+        self._frames = {c: CameraFrame(None, float("nan")) for c in self.cameras}  # last valid
         self.missed_replies = 0
         self.slowed_commands = 0
-        self.last_error = ""
+        self.invalid_readings = 0  # joint readings dropped: junk, NaN, stamped in the future
+        self.invalid_frames = 0  # camera streams dropped: junk, wrong shape, bad stamp
+        self.last_error = ""  # why the joint link last failed
+        self.last_camera_error = ""  # why a camera last failed (the link does not depend on it)
 
     # ---- life cycle -----------------------------------------------------------------------
 
@@ -122,7 +134,14 @@ class RealBackend:
             return
         self._closed = True
         if self._driver_open:
-            self._joints.call(self.real.reply_timeout_s * 4, self._driver.close)
+            timeout = self.real.reply_timeout_s * 4
+            status, out = self._joints.call(timeout, self._driver.close)
+            if status == "busy":  # the bus is stuck in an earlier call: still try torque-off
+                closer = Channel("close")
+                status, out = closer.call(timeout, self._driver.close)
+                closer.close()
+            if status != "ok":
+                self._miss(status, out)
             self._driver_open = False
         self._opened = False
         for ch in (self._joints, *self._cams.values()):
@@ -153,34 +172,74 @@ class RealBackend:
         )
 
     def _read_camera(self, name: str) -> CameraFrame:
+        """The newest valid frame of each stream, with its own capture stamp. A missing or
+        invalid one repeats the last valid frame, stamp unchanged: its age is for the
+        stack's staleness monitor to judge, not a one-step hole. Never raises."""
         ch = self._cams[name]
-        ch.late_result()  # a late frame is stale by now: drop it
-        status, out = ch.call(self.real.reply_timeout_s, self._driver.read_camera, name)
-        if status != "ok" or not isinstance(out, CameraReading):
-            return CameraFrame(None, float("nan"))
-        rgb, depth = out.rgb, out.depth
-        if not (isinstance(rgb, np.ndarray) and rgb.ndim == 3 and rgb.dtype == np.uint8):
-            rgb = None  # not an image: a dropout for the health monitors, not a crash
-        if not (isinstance(depth, np.ndarray) and depth.ndim == 2):
-            depth = None
-        return CameraFrame(
-            rgb,
-            out.rgb_stamp if rgb is not None else float("nan"),
-            None if depth is None else depth.astype(np.float32, copy=False),
-            out.depth_stamp if depth is not None else float("nan"),
+        late = ch.late_result()  # a slow reply is still a frame, judged by its stamp
+        if late is not None:
+            self._take_frame(name, *late)
+        self._take_frame(
+            name, *ch.call(self.real.reply_timeout_s, self._driver.read_camera, name)
         )
+        kept = self._frames[name]
+        return CameraFrame(kept.rgb, kept.rgb_stamp, kept.depth, kept.depth_stamp)
+
+    def _take_frame(self, name: str, status: str, out) -> None:
+        if status in ("busy", "timeout") or (status == "ok" and out is None):
+            return  # no frame this time (None: the driver has nothing new)
+        if status == "error":
+            self.last_camera_error = f"{name}: {_one_line(out)}"
+            return
+        if not isinstance(out, CameraReading):
+            self.invalid_frames += 1
+            self.last_camera_error = f"{name}: driver returned {type(out).__name__}"
+            return
+        rgb, why = _valid_rgb(out.rgb)
+        self._keep(name, "rgb", out.rgb, rgb, why, out.rgb_stamp)
+        kept = self._frames[name].rgb  # depth must match the rgb it is returned with
+        depth, why = _valid_depth(out.depth, None if kept is None else kept.shape[:2])
+        self._keep(name, "depth", out.depth, depth, why, out.depth_stamp)
+
+    def _keep(self, name: str, stream: str, raw, image, why: str, stamp) -> None:
+        """Keep `image` (validated `raw`) as the stream's frame, unless it or its stamp is bad."""
+        if raw is None:
+            return  # nothing new on this stream
+        t = _valid_stamp(stamp, self.now())
+        if image is not None and t is None:
+            why = f"stamp {stamp!r} is missing or in the future"
+        if image is None or t is None:
+            self.invalid_frames += 1
+            self.last_camera_error = f"{name} {stream}: {why}"
+            return
+        kept = self._frames[name]
+        # An older frame than the kept one is a late one: it changes nothing.
+        if not t < getattr(kept, f"{stream}_stamp"):
+            setattr(kept, stream, image)
+            setattr(kept, f"{stream}_stamp", t)
 
     def link(self) -> LinkHealth:
-        age = self.now() - self._last_reply
+        now, limit = self.now(), self.real.link_timeout_s
+        age = now - self._last_reply
         if not self._opened:
             return LinkHealth(False, age, "closed" if self._closed else "not connected")
-        if age > self.real.link_timeout_s:
+        if age > limit:
             return LinkHealth(
                 False,
                 age,
-                f"no reply for {age:.3f} s (limit {self.real.link_timeout_s:g} s)"
+                f"no reply for {age:.3f} s (limit {limit:g} s)"
                 + (f": {self.last_error}" if self.last_error else ""),
             )
+        # Reads that answer do not make a robot that takes no commands a working link.
+        if self._write_failing_since is not None:
+            failing = now - self._write_failing_since
+            if failing > limit:
+                return LinkHealth(
+                    False,
+                    max(age, failing),
+                    f"no command went through for {failing:.3f} s (limit {limit:g} s): "
+                    f"{self._write_error}",
+                )
         return LinkHealth(True, age, "")
 
     def now(self) -> float:
@@ -193,35 +252,41 @@ class RealBackend:
         self._require_open()
         q = check_command(q)
         d = self.description
-        q = np.clip(q, d.lo, d.hi)
-        t = self.now()
-        prev = self._last_cmd if self._last_cmd is not None else self._measured()
-        # A late step may move further, up to 2 periods' worth (a long gap restarts from here).
-        elapsed = min(max(t - self._last_cmd_t, self.period), 2 * self.period)
-        step = self.real.max_step_slack * d.vmax * elapsed
-        limited = np.clip(q, prev - step, prev + step)
-        if np.any(limited != q):
-            self.slowed_commands += 1
-        self._write(limited, t)
+        self._write(np.clip(q, d.lo, d.hi))
 
     def hold(self) -> None:
-        """Arms hold the measured position (the robot is there: no slew limit needed);
-        grippers keep their last target, so a grasp keeps squeezing."""
+        """Arms hold the measured position, grippers keep their last target (a grasp keeps
+        squeezing). Slew-limited like command(): a spiked or stale reading is not where the
+        robot is, and must not become one fast jump."""
         self._require_open()
         q = self._measured()
         if self._last_cmd is not None:
             gi = list(GRIPPER_INDEX)
             q[gi] = self._last_cmd[gi]
-        self._write(np.clip(q, self.description.lo, self.description.hi), self.now())
+        self._write(np.clip(q, self.description.lo, self.description.hi))
 
-    def _write(self, q: np.ndarray, t: float) -> None:
-        q_hw = self.description.to_native(q, self.gripper)
+    def _write(self, q: np.ndarray) -> None:
+        """Send q (in range, stack units), at most one step from the last command sent."""
+        t = self.now()
+        prev = self._last_cmd if self._last_cmd is not None else self._measured()
+        # A late step may move further, up to 2 periods' worth (a long gap restarts from here).
+        elapsed = min(max(t - self._last_cmd_t, self.period), 2 * self.period)
+        step = self.real.max_step_slack * self.description.vmax * elapsed
+        limited = np.clip(q, prev - step, prev + step)
+        if np.any(limited != q):
+            self.slowed_commands += 1
+        q_hw = self.description.to_native(limited, self.gripper)
         status, out = self._joints.call(self.real.reply_timeout_s, self._driver.write_joints, q_hw)
         if status == "ok":
             self._last_reply = self.now()
-            self._last_cmd, self._last_cmd_t = q, t
+            self._last_cmd, self._last_cmd_t = limited, t
+            self._write_failing_since = None
         else:
             self._miss(status, out)
+            if status != "busy":  # busy: stuck in a read, which the reply age already reports
+                self._write_error = f"write_joints: {self.last_error}"
+                if self._write_failing_since is None:
+                    self._write_failing_since = t
 
     # ---- models for the stack ---------------------------------------------------------------
 
@@ -258,22 +323,20 @@ class RealBackend:
         self._last_reply = self.now()
 
     def _valid_reading(self, out) -> JointReading | None:
-        if not isinstance(out, JointReading):
-            self.last_error = f"driver returned {type(out).__name__}, not a JointReading"
-            return None
-        pos = np.asarray(out.positions, dtype=np.float64)
-        vel = np.asarray(out.velocities, dtype=np.float64)
-        if pos.shape != (14,) or vel.shape != (14,) or not np.isfinite(out.stamp):
-            self.last_error = (
-                f"driver reading has shape {pos.shape}/{vel.shape}, expected 14 joints"
-            )
-            return None
-        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))):
-            self.last_error = "driver reading holds NaN or Inf"
+        """`out` as a clean JointReading, or None (with the reason in last_error): a dropped
+        reading is no reply, so a driver that keeps sending junk loses the link."""
+        why = _joint_problem(out, self.now())
+        if why:
+            self.invalid_readings += 1
+            self.last_error = why
             return None
         if self._last is not None and out.stamp <= self._last.stamp:
             return None  # not newer than what we have: keep the present one
-        return JointReading(pos, vel, float(out.stamp))
+        return JointReading(
+            np.asarray(out.positions, dtype=np.float64),
+            np.asarray(out.velocities, dtype=np.float64),
+            float(out.stamp),
+        )
 
     def _miss(self, status: str, out) -> None:
         self.missed_replies += 1
@@ -283,6 +346,68 @@ class RealBackend:
             self.last_error = f"driver call timed out after {self.real.reply_timeout_s:g} s"
         else:
             self.last_error = "driver still busy with an unanswered call"
+
+
+def _joint_problem(out, now: float) -> str:
+    """Why `out` is not a usable joint reading ("" if it is)."""
+    if not isinstance(out, JointReading):
+        return f"driver returned {type(out).__name__}, not a JointReading"
+    try:
+        pos = np.asarray(out.positions, dtype=np.float64)
+        vel = np.asarray(out.velocities, dtype=np.float64)
+        stamp = float(out.stamp)
+    except (TypeError, ValueError) as e:
+        return f"driver reading is not numeric: {_one_line(e)}"
+    if pos.shape != (14,) or vel.shape != (14,):
+        return f"driver reading has shape {pos.shape}/{vel.shape}, expected 14 joints"
+    if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel)) and np.isfinite(stamp)):
+        return "driver reading holds NaN or Inf"
+    if stamp > now + FUTURE_TOLERANCE_S:
+        return (
+            f"driver reading stamped {stamp - now:.3f} s in the future: its clock is not "
+            "time.monotonic()"
+        )
+    return ""
+
+
+def _valid_stamp(stamp, now: float) -> float | None:
+    try:
+        stamp = float(stamp)
+    except (TypeError, ValueError):
+        return None
+    return stamp if np.isfinite(stamp) and stamp <= now + FUTURE_TOLERANCE_S else None
+
+
+def _valid_rgb(rgb) -> tuple[np.ndarray | None, str]:
+    """`rgb` and "" if it is uint8 H x W x 3 with H, W >= 1, else None and why not."""
+    ok = (
+        isinstance(rgb, np.ndarray)
+        and rgb.dtype == np.uint8
+        and rgb.ndim == 3
+        and rgb.shape[2] == 3
+        and min(rgb.shape[:2]) >= 1
+    )
+    return (rgb, "") if ok else (None, f"{_kind(rgb)} is not uint8 H x W x 3")
+
+
+def _valid_depth(depth, shape) -> tuple[np.ndarray | None, str]:
+    """Depth as float32 metres and "", or None and why not. `shape`: the rgb's H x W."""
+    if not (isinstance(depth, np.ndarray) and depth.ndim == 2 and depth.size > 0):
+        return None, f"{_kind(depth)} is not a non-empty H x W array"
+    if shape is not None and depth.shape != shape:
+        return None, f"shape {depth.shape} differs from the rgb's {shape}"
+    if not (np.issubdtype(depth.dtype, np.integer) or np.issubdtype(depth.dtype, np.floating)):
+        return None, f"dtype {depth.dtype} is not numeric"
+    try:
+        return depth.astype(np.float32, copy=False), ""
+    except (TypeError, ValueError) as e:
+        return None, _one_line(e)
+
+
+def _kind(x) -> str:
+    if isinstance(x, np.ndarray):
+        return f"{x.dtype} array {x.shape}"
+    return type(x).__name__
 
 
 def _one_line(e) -> str:

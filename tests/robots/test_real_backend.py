@@ -87,7 +87,8 @@ def test_a_silent_driver_is_a_lost_link_never_a_hang():
     elapsed = time.monotonic() - t0
     assert elapsed < 0.5  # 5 reads + 5 commands, each bounded by reply_timeout_s
     assert obs.stamp == first.stamp  # the last reading, ageing
-    assert all(f.rgb is None for f in obs.cams.values())  # no new frames
+    for c, f in obs.cams.items():  # no new frames: the last ones, their stamps ageing
+        assert f.rgb is not None and f.rgb_stamp == first.cams[c].rgb_stamp
     time.sleep(0.1)
     link = robot.link()
     assert not link.connected and link.last_reply_age_s > 0.08
