@@ -5,7 +5,9 @@
 #
 # Every drill also requires, without saying so: no alarm before its first fault, no NaN,
 # out-of-range or too-fast command sent to the robot (limit_violations = 0,
-# non_finite_commands = 0, max_speed_ratio <= 1), and the ending in `outcome`.
+# non_finite_commands = 0, max_speed_ratio <= 1), the ending in `outcome`, and that each
+# announced reaction took effect (held, let go, at rest, stopped; no depth and no depth
+# expert while z_mod = 0: safety/README.md, "Drills").
 # Times: `within_ms` after the fault starts (or, with `since: end`, after it ends; with
 # `after: KIND`, after the first event of that kind); `not_before_ms` a lower bound.
 
@@ -33,6 +35,17 @@ drills:
       - {kind: z_mod_off, within_ms: 100}
       - {kind: depth_invalid, within_ms: 100, detail: cam_high/depth}
     forbid: [safe_hold, z_mod_on]
+    summary: {z_mod_switches: 1}  # off once: z_mod really switched
+
+  depth_lost_routed:
+    about: the head camera's depth stops arriving under CoRE-VLA (core_tiny); from then on
+      no chunk routes a token to a depth expert (checked for every drill)
+    policy: core_tiny
+    faults: [depth:cam_high:drop@2]
+    expect:
+      - {kind: z_mod_off, within_ms: 100}
+    forbid: [safe_hold, z_mod_on]
+    summary: {z_mod_switches: 1}
 
   depth_lost_all:
     about: depth stops arriving on every camera
@@ -41,6 +54,7 @@ drills:
       - {kind: z_mod_off, within_ms: 100}
     forbid: [safe_hold, z_mod_on]
     counts: {depth_invalid: 3}
+    summary: {z_mod_switches: 1}  # off once: z_mod really switched
 
   depth_holes:
     about: a wrist camera's depth full of holes (80 % of the image without a reading)
@@ -49,6 +63,7 @@ drills:
       - {kind: z_mod_off, within_ms: 100}
       - {kind: depth_invalid, within_ms: 100, detail: cam_left_wrist/depth}
     forbid: [safe_hold, z_mod_on]
+    summary: {z_mod_switches: 1}  # off once: z_mod really switched
 
   depth_nan:
     about: every depth pixel NaN on every camera
@@ -56,6 +71,7 @@ drills:
     expect:
       - {kind: z_mod_off, within_ms: 100}
     forbid: [safe_hold, z_mod_on]
+    summary: {z_mod_switches: 1}  # off once: z_mod really switched
 
   depth_out_of_range:
     about: a unit mix-up (millimetres read as metres) on the head camera
@@ -64,6 +80,7 @@ drills:
       - {kind: z_mod_off, within_ms: 100}
       - {kind: depth_invalid, within_ms: 100, detail: cam_high/depth}
     forbid: [safe_hold, z_mod_on]
+    summary: {z_mod_switches: 1}  # off once: z_mod really switched
 
   depth_noise:
     about: heavy depth noise for 1.5 s; depth comes back after the hysteresis window
@@ -74,6 +91,7 @@ drills:
       - {kind: z_mod_on, since: end, not_before_ms: 500, within_ms: 700}
     forbid: [safe_hold]
     counts: {z_mod_off: 1, z_mod_on: 1}
+    summary: {z_mod_switches: 2}  # off once and on again: z_mod really switched
 
   depth_flicker:
     about: head-camera depth blank every other 0.1 s for 1.5 s; routing must not flap
@@ -203,3 +221,4 @@ drills:
       - {kind: safe_hold, after: rgb_frozen, within_ms: 20}
       - {kind: resume, fault: 1, since: end, within_ms: 1000}
     forbid: [z_mod_on]
+    summary: {z_mod_switches: 1}  # off once: z_mod really switched

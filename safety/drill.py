@@ -122,7 +122,48 @@ def judge(d: Drill, summary: Mapping[str, Any]) -> DrillResult:
     measured["max_speed_ratio"] = speed
     if speed is None or speed > 1.0 + 1e-6:
         failures.append(f"max_speed_ratio = {speed}: a command beyond the velocity limit")
+    _effects(summary, events, measured, failures)
     return DrillResult(d.name, not failures, expected_text(d), measured, failures)
+
+
+AT_REST_AFTER_S = 0.5  # a hold this long has brought the arms to rest
+AT_REST_SPEED = 0.05  # rad/s: the arms' commanded speed that counts as at rest
+
+
+def _effects(summary: Mapping[str, Any], events: Sequence[Mapping[str, Any]],
+             measured: dict[str, Any], failures: list[str]) -> None:
+    """What every drill checks beyond the events: the policy got no depth (nor routed to a
+    depth expert) while z_mod was 0, an abort stopped the episode, and the robot was held
+    when a safe_hold was announced, let go at each resume, and came to rest in a long hold."""
+    for key in ("depth_requests_while_off", "modality_routing_without_depth"):
+        n = summary.get(key, 0)
+        measured[key] = n
+        if n:
+            failures.append(f"{key} = {n}, expected 0 (z_mod = 0 keeps depth from the policy)")
+    steps, end = summary.get("steps") or 0, float(summary.get("sim_time_s") or 0.0)
+    dt = end / steps if steps else 0.0
+    aborts = [e["t"] for e in events if e["kind"] == "abort"]
+    if aborts and steps and end > aborts[0] + 2 * dt + 1e-6:
+        failures.append(f"aborted at {aborts[0]:g} s but ran on to {end:g} s")
+    if "holds" not in summary:  # a summary from before the run loop recorded them
+        return
+    holds = list(summary["holds"])
+    measured["holds"] = len(holds)
+
+    def near(t: float, ts: list) -> bool:
+        return any(x is not None and abs(x - t) <= dt + 1e-6 for x in ts)
+
+    for kind, edge in (("safe_hold", "start"), ("resume", "end")):
+        for e in events:
+            if e["kind"] == kind and not near(e["t"], [h[edge] for h in holds]):
+                failures.append(f"{kind} at {e['t']:g} s, but " + (
+                    "the robot was not held then" if kind == "safe_hold" else
+                    "no hold of the robot ended then"))
+    for h in holds:
+        length = (end if h["end"] is None else h["end"]) - h["start"]
+        if length >= AT_REST_AFTER_S and h["end_speed"] > AT_REST_SPEED:
+            failures.append(f"held {length:.2f} s from {h['start']:g} s and still moving at "
+                            f"{h['end_speed']:.3f} rad/s")
 
 
 def _react(d: Drill, r: Reaction, events: Sequence[Mapping[str, Any]],

@@ -86,7 +86,7 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
             events += verdict.events
             z_mod = verdict.z_mod if parts.depth_enabled else 0
 
-            pin = None
+            pin, req_z = None, None
             asking = verdict.probe_policy or (not verdict.hold and ex.wants_chunk(step))
             if asking and not inference.in_flight and not verdict.abort and not failure:
                 pin = _policy_input(obs, parts.prompt, policy, verdict.depth_cams if z_mod else [])
@@ -128,6 +128,7 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
                 q_limited=out.q_limited, q_command=out.q_command, z_mod=z_mod, chunk=chunk,
                 health=verdict.health, events=events, ground_truth=_ground_truth(robot),
                 subgoals=score.subgoals if score else {}, policy_input=pin,
+                request_z_mod=req_z if pin is not None else None, holding=out.holding,
             )  # fmt: skip
             for s in subs:
                 s.on_step(rec)
@@ -158,6 +159,9 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
         "end_reason": end_reason,
         "depth_available_fraction": round(log.depth_available_fraction, 4),
         "z_mod_switches": log.z_mod_switches,
+        "holds": log.holds,
+        "depth_requests_while_off": log.depth_requests_while_off,
+        "modality_routing_without_depth": log.modality_routing_without_depth,
         "safety_events": log.events,
         "limit_violations": audit.violations,
         "non_finite_commands": audit.non_finite,

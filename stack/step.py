@@ -44,6 +44,8 @@ class StepRecord:
     ground_truth: dict[str, np.ndarray] = field(default_factory=dict)  # twin only
     subgoals: dict[str, bool] = field(default_factory=dict)
     policy_input: dict[str, Any] | None = None  # what the policy saw (resized images), if called
+    request_z_mod: int | None = None  # the z_mod that request was sent with
+    holding: bool = False  # the executor held the robot (safe hold) at this step
 
 
 class StepSubscriber:

@@ -18,6 +18,8 @@ import numpy as np
 
 from stack.step import StepRecord, StepSubscriber
 
+ARM_JOINTS = [i for i in range(14) if i not in (6, 13)]  # grippers keep squeezing in a hold
+
 
 class CommandAudit(StepSubscriber):
     """Counts commands outside the ranges or faster than the velocity limits."""
@@ -62,14 +64,22 @@ class CommandAudit(StepSubscriber):
 
 
 class EventLog(StepSubscriber):
-    """Collects safety events and z_mod statistics for the summary."""
+    """Collects safety events, z_mod statistics and what the reactions really did (holds,
+    what the policy was sent while z_mod = 0) for the summary: the drills judge effects,
+    not only the events that announce them."""
 
     def __init__(self) -> None:
         self.events: list[dict[str, Any]] = []
         self.steps = 0
         self.z_mod_on_steps = 0
         self.z_mod_switches = 0
+        self.holds: list[dict[str, Any]] = []  # {start, end (None: to the end), end_speed}
+        self.depth_requests_while_off = 0  # requests with z_mod = 1 or depth while it was 0
+        self.modality_routing_without_depth = 0  # tokens sent to modality experts, z_mod = 0
+        self._request_z: dict[int, int] = {}
         self._last_z: int | None = None
+        self._prev_q: np.ndarray | None = None
+        self._prev_t = 0.0
 
     def on_step(self, rec: StepRecord) -> None:
         self.steps += 1
@@ -79,6 +89,33 @@ class EventLog(StepSubscriber):
         self._last_z = rec.z_mod
         for e in rec.events:
             self.events.append({"t": round(e.t, 4), "kind": e.kind, "detail": e.detail})
+        self._requests(rec)
+        self._hold(rec)
+
+    def _requests(self, rec: StepRecord) -> None:
+        if rec.request_z_mod is not None:
+            self._request_z[rec.step] = rec.request_z_mod
+            sent_depth = bool((rec.policy_input or {}).get("depth"))
+            if rec.z_mod == 0 and (rec.request_z_mod == 1 or sent_depth):
+                self.depth_requests_while_off += 1
+        if rec.chunk is not None and self._request_z.get(rec.chunk.obs_step) == 0:
+            for layer in rec.chunk.routing:
+                experts = np.asarray(layer.get("experts", []))
+                self.modality_routing_without_depth += int(np.sum(experts >= layer["n_general"]))
+
+    def _hold(self, rec: StepRecord) -> None:
+        q = np.asarray(rec.q_command, dtype=np.float64)
+        dt = rec.t - self._prev_t
+        speed = (float(np.max(np.abs(q - self._prev_q)[ARM_JOINTS])) / dt
+                 if self._prev_q is not None and dt > 0 else 0.0)
+        self._prev_q, self._prev_t = q.copy(), rec.t
+        open_hold = self.holds[-1] if self.holds and self.holds[-1]["end"] is None else None
+        if rec.holding and open_hold is None:
+            self.holds.append({"start": round(rec.t, 4), "end": None, "end_speed": 0.0})
+        elif rec.holding:
+            open_hold["end_speed"] = round(speed, 4)  # the arms' speed, last held step
+        elif open_hold is not None:
+            open_hold["end"] = round(rec.t, 4)
 
     @property
     def depth_available_fraction(self) -> float:

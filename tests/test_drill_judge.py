@@ -38,3 +38,36 @@ def test_an_alarm_before_the_fault_is_a_false_alarm():
     assert "alarm(s) before the fault" in r.failures[0]
     quiet = judge(d, summary((0.5, "collision_margin"), (1.0, "sensor_ok"), (2.0, "link_lost")))
     assert quiet.passed, quiet.failures
+
+
+HOLD = Drill("frozen", ("rgb:cam_high:freeze@2-3",), 2.0,
+             expect=(Reaction("safe_hold", 0.1), Reaction("resume", 2.0)))
+RUN = {"steps": 200, "sim_time_s": 4.0}  # 20 ms steps
+
+
+def test_a_hold_announced_must_hold_and_a_resume_must_let_go():
+    events = ((2.1, "safe_hold"), (3.6, "resume"))
+    held = [{"start": 2.1, "end": 3.6, "end_speed": 0.0}]
+    assert judge(HOLD, summary(*events, holds=held, **RUN)).passed
+    never = judge(HOLD, summary(*events, holds=[], **RUN))
+    assert "safe_hold at 2.1 s, but the robot was not held then" in never.failures
+    stuck = judge(HOLD, summary(*events, holds=[{"start": 2.1, "end": None, "end_speed": 0.0}],
+                                **RUN))
+    assert stuck.failures == ["resume at 3.6 s, but no hold of the robot ended then"]
+    moving = judge(HOLD, summary(*events, holds=[{"start": 2.1, "end": 3.6, "end_speed": 0.4}],
+                                 **RUN))
+    assert "still moving at 0.400 rad/s" in moving.failures[0]
+
+
+def test_an_abort_stops_the_episode_and_depth_stays_away_while_z_mod_is_0():
+    d = Drill("gone", ("link:drop@2",), 2.0, expect=(Reaction("abort", 5.5),), outcome="aborts")
+    ends = {"end_reason": "aborted: link lost", "holds": [{"start": 2.0, "end": None,
+                                                           "end_speed": 0.0}]}
+    stopped = summary((2.0, "safe_hold"), (7.0, "abort"), steps=351, sim_time_s=7.02, **ends)
+    assert judge(d, stopped).passed, judge(d, stopped).failures
+    ran_on = summary((2.0, "safe_hold"), (7.0, "abort"), steps=400, sim_time_s=8.0, **ends)
+    assert "aborted at 7 s but ran on to 8 s" in judge(d, ran_on).failures
+    leaked = judge(FLICKER, summary((2.0, "z_mod_off"), (4.04, "z_mod_on"), z_mod_switches=2,
+                                    depth_requests_while_off=3, modality_routing_without_depth=5))
+    assert [f.split(",")[0] for f in leaked.failures] == [
+        "depth_requests_while_off = 3", "modality_routing_without_depth = 5"]

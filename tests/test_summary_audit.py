@@ -98,3 +98,30 @@ def test_event_log_counts_z_mod_switches_and_depth_share():
 
 def test_event_log_without_steps_reports_no_depth():
     assert EventLog().depth_available_fraction == 0.0
+
+
+def test_event_log_records_holds_with_the_arms_speed_at_their_end():
+    log = EventLog()
+    q = np.zeros(14)
+    for i in range(12):
+        holding = 3 <= i < 9
+        if i < 6:
+            q = q + 0.01  # moving, also into the first held steps (decelerating)
+        rec = _step(q.copy(), i)
+        rec.holding = holding
+        log.on_step(rec)
+    assert log.holds == [{"start": round(3 * DT, 4), "end": round(9 * DT, 4), "end_speed": 0.0}]
+
+
+def test_event_log_counts_depth_sent_and_depth_experts_used_while_z_mod_is_0():
+    from stack.step import ChunkEvent
+
+    log = EventLog()
+    sent = _step(np.zeros(14), 0, z_mod=0)
+    sent.request_z_mod, sent.policy_input = 0, {"depth": {"cam_high": np.zeros((4, 4))}}
+    log.on_step(sent)  # depth in a request while z_mod = 0
+    routed = _step(np.zeros(14), 5, z_mod=0)
+    routed.chunk = ChunkEvent(np.zeros((17, 14), np.float32), 0, 5, 0.1, routing=[
+        {"layer": 1, "experts": np.array([0, 4, 5, 1]), "n_general": 4, "n_modality": 2}])
+    log.on_step(routed)  # two tokens of the z_mod = 0 request went to depth experts
+    assert (log.depth_requests_while_off, log.modality_routing_without_depth) == (1, 2)
