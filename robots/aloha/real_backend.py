@@ -78,6 +78,9 @@ class RealBackend:
         self._last_reply = float("-inf")
         self._last_cmd: np.ndarray | None = None  # stack units
         self._last_cmd_t = float("-inf")
+        # A write that timed out may still reach the robot: until one is confirmed, the next
+        # command stays within a step of both, whichever the servos got.
+        self._unconfirmed: np.ndarray | None = None
         self._write_failing_since: float | None = None  # first failed write since one went
         self._write_error = ""
         self._frames = {c: CameraFrame(None, float("nan")) for c in self.cameras}  # last valid
@@ -272,7 +275,11 @@ class RealBackend:
         # A late step may move further, up to 2 periods' worth (a long gap restarts from here).
         elapsed = min(max(t - self._last_cmd_t, self.period), 2 * self.period)
         step = self.real.max_step_slack * self.description.vmax * elapsed
-        limited = np.clip(q, prev - step, prev + step)
+        lo, hi = prev - step, prev + step
+        if self._unconfirmed is not None:
+            lo = np.maximum(lo, self._unconfirmed - step)
+            hi = np.minimum(hi, self._unconfirmed + step)
+        limited = np.clip(q, lo, hi)
         if np.any(limited != q):
             self.slowed_commands += 1
         q_hw = self.description.to_native(limited, self.gripper)
@@ -280,8 +287,10 @@ class RealBackend:
         if status == "ok":
             self._last_reply = self.now()
             self._last_cmd, self._last_cmd_t = limited, t
-            self._write_failing_since = None
+            self._write_failing_since, self._unconfirmed = None, None
         else:
+            if status == "timeout":
+                self._unconfirmed = limited
             self._miss(status, out)
             if status != "busy":  # busy: stuck in a read, which the reply age already reports
                 self._write_error = f"write_joints: {self.last_error}"

@@ -167,3 +167,31 @@ def test_the_twins_scripted_policy_is_refused_on_hardware():
     robot = RealBackend(real_cfg(), driver=FakeDriver())
     with pytest.raises(RobotError, match="--policy"):
         robot.scripted_policy()
+
+
+def test_a_write_that_times_out_but_lands_bounds_the_next_one_too():
+    """The servos may have taken a command whose write timed out: the next command keeps
+    within one step of it as well as of the last confirmed one."""
+
+    class LateWrite(FakeDriver):
+        slow = False
+
+        def write_joints(self, q):
+            if self.slow:
+                time.sleep(0.05)  # past reply_timeout_s, but it lands
+            super().write_joints(q)
+
+    fake = LateWrite()
+    robot = RealBackend(real_cfg(max_step_slack=1.0, reply_timeout_s=0.02), driver=fake)
+    robot.connect()
+    q = D.home.copy()
+    robot.command(q)
+    fake.slow = True
+    robot.command(q + 0.5)  # times out; the servos get it anyway
+    time.sleep(0.06)
+    fake.slow = False
+    robot.command(q - 0.5)  # the other way: bounded from where the servos really are
+    late, last = (D.from_native(w, "real") for w in fake.written[-2:])
+    step = np.pi * 2 * 0.02 + 1e-9  # vmax over at most 2 periods
+    assert np.all(np.abs(last - late)[[0, 1, 2, 7, 8, 9]] <= step)
+    robot.close()
