@@ -66,9 +66,9 @@ def prepare(
     from stack.robot_factory import check_backend
 
     # bad twin task parameters, or aloha_real without hardware, fail here
-    check_backend(cfg.robot, cfg.task, realtime=realtime, source=cfg.sources["task"])
-    dt = 1.0 / cfg.robot.control_hz
-    if round(cfg.task.episode_s / dt) < 1:
+    check_backend(cfg.robot, cfg.task, source=cfg.sources["task"])
+    if cfg.max_steps < 1:
+        dt = cfg.control_dt
         raise UserError(f"task.episode_s = {cfg.task.episode_s:g} s is shorter than one control "
                         f"step ({dt:g} s): give at least {dt:g} s")
     if publish:
@@ -135,14 +135,14 @@ def run_one(
         policy = ctx.policy if ctx.policy is not None else robot.scripted_policy()
         policy = plan.wrap_policy(policy, clock=robot.now, realtime=ctx.realtime)
         desc = robot.description
-        dt = 1.0 / cfg.robot.control_hz
+        dt = cfg.control_dt
         from stack.executor import Executor
 
         executor = Executor(
             cfg.executor, desc, robot.kinematics_model(), control_dt=dt,
             chunk_rows=getattr(policy, "horizon", None),
         )
-        max_steps = round(cfg.task.episode_s / dt)
+        max_steps = cfg.max_steps
         subscribers = list(subscribers)
         recorder = None
         meta = {

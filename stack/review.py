@@ -11,21 +11,19 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
+import re
 import signal
 import socket
 import subprocess
 import sys
 import tempfile
 import time
-import warnings
 from pathlib import Path
 
 import rerun_cli
-from rerun.chunk import RrdReader
 
 from stack.errors import UserError
-from stack.recorder.repair import complete_length
+from stack.recorder.readback import Recording
 from stack.recorder.web_viewer import ViewerFront
 
 RRD_MAGIC = b"RRF"  # every .rrd starts with RRF<version>
@@ -138,33 +136,27 @@ def check_decodes(p: Path) -> None:
     """Refuse a recording that does not decode as a whole, or holds no data.
 
     A run that was killed leaves a file without footer, maybe ending in a torn message;
-    the viewer shows its complete part, so that part is what gets checked (as readback.py
-    reads it) and the file is reviewed, with a note. Decoding costs about 7 ms per MB.
+    the viewer shows its complete part, which `Recording` reads, so the file is reviewed,
+    with a note. Decoding costs about 7 ms per MB.
     """
-    whole = p
     try:
-        keep = complete_length(p)
-        with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # "no footer/manifest": expected after a kill
-            if keep is not None:  # Rerun's Python reader refuses a torn tail: cut a copy
-                whole = Path(tmp) / p.name
-                shutil.copyfile(p, whole)
-                os.truncate(whole, keep)
-            chunks = sum(1 for _ in RrdReader(whole).stream())
+        rec = Recording(p)
     except OSError as e:  # reading it, or copying its complete part to the temp folder
         raise UserError(f"cannot check {p} ({e.strerror or e}): make sure it is readable "
                         f"and {tempfile.gettempdir()} has room for a copy") from None
     except (RuntimeError, ValueError) as e:
         # One line, without the reader's own (maybe temporary) path.
-        reason = (str(e).split(f"{whole}: ")[-1].splitlines() or [type(e).__name__])[0]
+        first = (str(e).strip().splitlines() or [type(e).__name__])[0]
+        reason = re.sub(r"\S+\.rrd: ", "", first)
         raise UserError(f"recording {p} is truncated or corrupt ({reason}): re-record it "
                         "with `stack run`, or pass another episode.rrd") from None
-    if not chunks:
+    if not rec.entity_paths():
         raise UserError(f"recording {p} holds no data (cut short right at the start?): "
                         "re-record it with `stack run`, or pass another episode.rrd")
-    if keep is not None:
+    if rec.torn_bytes:
+        size = p.stat().st_size
         print(f"note: recording {p} was cut short (the run was killed?); the viewer shows "
-              f"its first {keep} of {p.stat().st_size} bytes", file=sys.stderr)
+              f"its first {size - rec.torn_bytes} of {size} bytes", file=sys.stderr)
 
 
 def viewer_executable() -> str:

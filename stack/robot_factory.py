@@ -15,7 +15,7 @@ def load_robot_config(name: str, overrides: list[str] = ()) -> RobotConfig:
     return config.load(RobotConfig, config.named_config("robots", name), list(overrides))
 
 
-def check_backend(cfg: RobotConfig, task: TaskConfig, *, realtime: bool, source: str = "") -> None:
+def check_backend(cfg: RobotConfig, task: TaskConfig, source: str = "") -> None:
     """Fail fast, before anything is written: the twin's task parameters must be valid and
     the real robot reachable."""
     if cfg.backend == "twin":

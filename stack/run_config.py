@@ -76,6 +76,14 @@ class RunConfig:
     safety: Any
     sources: dict[str, str]  # section -> file it came from
 
+    @property
+    def control_dt(self) -> float:
+        return 1.0 / self.robot.control_hz
+
+    @property
+    def max_steps(self) -> int:  # control steps in one episode
+        return round(self.task.episode_s / self.control_dt)
+
     def as_dict(self) -> dict[str, Any]:
         return {name: config.to_dict(getattr(self, name)) for name in SECTIONS} | {
             "sources": dict(self.sources)

@@ -19,6 +19,8 @@ import numpy as np
 from websockets.sync.client import connect
 from websockets.sync.server import serve
 
+from stack.transport.codec import DTYPES
+
 
 def _pack_array(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
@@ -31,10 +33,6 @@ def _pack_array(obj: Any) -> Any:
     return obj
 
 
-# Numeric dtypes only: an object dtype would turn the sender's bytes into pointers.
-_DTYPES = {np.dtype(t).str: np.dtype(t) for t in (
-    np.bool_, np.uint8, np.int8, np.uint16, np.int16, np.uint32, np.int32, np.int64,
-    np.float16, np.float32, np.float64)}
 MAX_MESSAGE_BYTES = 64 * 1024 * 1024  # 3 RGB + 3 depth at 224^2 are ~1 MB
 
 
@@ -42,7 +40,8 @@ def _unpack_array(obj: dict) -> Any:
     if b"__ndarray__" not in obj:
         return obj
     data, dtype, shape = obj.get(b"data"), obj.get(b"dtype"), obj.get(b"shape")
-    dt = _DTYPES.get(dtype) if isinstance(dtype, str) else None
+    # the zenoh codec's fixed numeric dtypes: an object dtype would make pointers of bytes
+    dt = DTYPES.get(dtype) if isinstance(dtype, str) else None
     if dt is None or not isinstance(data, bytes):
         raise ValueError(f"array of dtype {dtype!r}: only numeric arrays are accepted")
     if not (isinstance(shape, list | tuple) and all(type(d) is int and d >= 0 for d in shape)

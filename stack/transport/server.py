@@ -30,7 +30,7 @@ import zenoh
 
 from stack.errors import UserError
 from stack.transport import keys
-from stack.transport.codec import DecodeError, encode
+from stack.transport.codec import encode
 from stack.transport.messages import (
     decode_request,
     encode_error,
@@ -103,7 +103,7 @@ class PolicyServer:
         payload = query.payload
         try:
             req = decode_request(payload.to_bytes() if payload is not None else b"", self.meta)
-        except (DecodeError, ValueError, TypeError, OverflowError) as e:  # whatever it holds
+        except (ValueError, TypeError, OverflowError) as e:  # a DecodeError, or whatever it holds
             self._reject("rejected", f"bad request: {e}")
             query.reply_err(encode_error(f"bad request: {e}"))
             return
