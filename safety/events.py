@@ -1,6 +1,6 @@
 """Safety events: every decision the monitors and the supervisor take, with its time.
 
-The fields match stack.step.SafetyEvent (t, kind, detail), so the stack converts one
+The fields match stack.runtime.step.SafetyEvent (t, kind, detail), so the stack converts one
 into the other field by field. Kinds keep DESIGN.md section 10's names.
 """
 

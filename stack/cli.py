@@ -249,13 +249,13 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _drill(args: argparse.Namespace) -> int:
-    from stack.drill import drill_main
+    from stack.commands.drill import drill_main
 
     return drill_main(args.names, args.all_, args.json, out=args.out, workers=args.workers)
 
 
 def _serve_policy(args: argparse.Namespace) -> int:
-    from stack.transport.server import serve_policy_main
+    from stack.commands.serve_policy import serve_policy_main
 
     return serve_policy_main(
         args.policy, args.listen, config=args.transport, overrides=args.overrides, name=args.name
@@ -269,7 +269,7 @@ def _check_robot(args: argparse.Namespace) -> int:
 
 
 def _review(args: argparse.Namespace) -> int:
-    from stack.review import review
+    from stack.commands.review import review
 
     return review(args.path, web=args.web, port=args.port)
 

@@ -1,7 +1,7 @@
 """The robot section of a run config: configs/robots/<name>.yaml (aloha_twin, aloha_real).
 
 One dataclass for both backends: `backend` picks which, and only that backend's section is
-used. The stack loads it strictly (`stack.robot_factory.load_robot_config`: unknown keys
+used. The stack loads it strictly (`stack.setup.robots.load_robot_config`: unknown keys
 and wrong types are one clear error); the robot layer only defines and checks it.
 """
 

@@ -247,12 +247,12 @@ def _synthetic_episode(sets: list[str], seed: int, steps: int, horizon: int) -> 
 
 
 def _twin_episode(sets: list[str], policy: str, task: str, seed: int) -> dict:
-    """One episode through the real run loop (stack.assemble), recorded to a temporary
+    """One episode through the real run loop (stack.setup.assemble), recorded to a temporary
     folder; the executor's figures are read back from the recording."""
     import tempfile
     from pathlib import Path
 
-    from stack.assemble import prepare, run_one
+    from stack.setup.assemble import prepare, run_one
 
     ctx = prepare(
         robot="aloha_twin",

@@ -2,7 +2,7 @@
 
 All figures come from one run, with core and dense calls interleaved so that the
 machine's other load hits both alike. Batch-1 figures run with the stack's inference
-thread count (`stack.policies.INFERENCE_THREADS`, one: at this size a second intra-op
+thread count (`stack.setup.policies.INFERENCE_THREADS`, one: at this size a second intra-op
 thread only waits); the large figures use both cores.
 
 - chunk_ms_p50/p99: one `core_tiny` chunk (encode once + K Euler steps, batch 1);
@@ -42,10 +42,10 @@ import policy
 from policy.dit import ActionDiT, repeat_prep
 from policy.flops import count_flops
 from policy.params import cross_dim
-from stack import policies
-from stack.policies import INFERENCE_THREADS
-from stack.progress import bar
-from stack.run_config import load_run_config
+from stack.runtime.progress import bar
+from stack.setup import policies
+from stack.setup.policies import INFERENCE_THREADS
+from stack.setup.run_config import load_run_config
 
 LARGE_THREADS = 2  # the large DiT's GEMMs and its weight streaming both use every core
 # LIBERO scale: 2 cameras x 7 x 7 merged Qwen3-VL patches, ~30 text tokens, and

@@ -32,8 +32,8 @@ from robots.aloha.interface import CameraFrame, Observation
 from stack.config import load_yaml, named_config
 from stack.recorder import Recorder
 from stack.recorder.blueprint import default_joint_names
-from stack.robot_factory import load_robot_config
-from stack.step import ChunkEvent, StepRecord
+from stack.runtime.step import ChunkEvent, StepRecord
+from stack.setup.robots import load_robot_config
 
 if TYPE_CHECKING:
     from policy.configs import PolicyConfig

@@ -6,7 +6,7 @@ training noise model (pseudo-depth by default, as the paper trains on Depth-Anyt
 depth and deploys on a depth camera). Resumable: seeds already written are skipped.
 Only successful episodes are kept, unless `--keep-failed`. With `--perturb STD` the arms
 are pushed off the expert's path while its clean targets are recorded (DART,
-`stack/perturb.py`).
+`stack/data/perturb.py`).
 """
 
 from __future__ import annotations
@@ -18,14 +18,21 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from stack import assemble
 from stack.commands.common import check_writable
-from stack.dataset import FORMAT, VERSION, DatasetInfo, DemoWriter, complete_episodes, episode_dir
+from stack.data.dataset import (
+    FORMAT,
+    VERSION,
+    DatasetInfo,
+    DemoWriter,
+    complete_episodes,
+    episode_dir,
+)
+from stack.data.perturb import PerturbedRobot, SmoothOffset
 from stack.errors import UserError
-from stack.parallel import run_seeds
-from stack.perturb import PerturbedRobot, SmoothOffset
-from stack.progress import bar
-from stack.robot_factory import make_backend
+from stack.eval.workers import run_seeds
+from stack.runtime.progress import bar
+from stack.setup import assemble
+from stack.setup.robots import make_backend
 
 
 def _perturbed(std: float, robot: Any, seed: int) -> PerturbedRobot:

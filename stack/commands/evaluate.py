@@ -14,13 +14,13 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from stack import assemble
 from stack.commands.common import new_dir, output_folder
 from stack.commands.run import episode_dir
-from stack.parallel import run_seeds
-from stack.progress import bar
-from stack.stats import mean_interval, wilson_interval
-from stack.summary import write_json_atomic
+from stack.eval.stats import mean_interval, wilson_interval
+from stack.eval.workers import run_seeds
+from stack.runtime.progress import bar
+from stack.runtime.summary import write_json_atomic
+from stack.setup import assemble
 
 
 def eval_episode(root: str | None, ctx: assemble.RunContext, seed: int) -> dict[str, Any]:

@@ -7,10 +7,10 @@ import shutil
 import sys
 from pathlib import Path
 
-from stack import assemble
 from stack.commands.common import new_dir, output_folder
 from stack.errors import BAD_INPUT
-from stack.summary import write_json_atomic
+from stack.runtime.summary import write_json_atomic
+from stack.setup import assemble
 
 
 def episode_dir(root: Path, task: str, seed: int) -> Path:

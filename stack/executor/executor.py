@@ -34,7 +34,7 @@ from stack.executor.robot import ARM_JOINTS, SIDES, JointLimits, check_limits
 from stack.executor.schedule import ChunkSchedule, LatencyModel
 from stack.executor.smoothing import Smoother
 from stack.executor.stats import ExecutorStats
-from stack.step import SafetyEvent
+from stack.runtime.step import SafetyEvent
 
 JOINT_NAMES = [f"{s} {n}" for s in SIDES for n in (*ARM_JOINTS, "gripper")]
 START_TOLERANCE = 0.03  # how far past a range bound a start reading may be (sensor noise)

@@ -13,7 +13,7 @@ from typing import Any
 from stack.recorder import blueprint
 from stack.recorder.provenance import code_revision, package_versions
 from stack.recorder.writer import RecordingWriter, WriterSettings
-from stack.step import StepRecord, StepSubscriber
+from stack.runtime.step import StepRecord, StepSubscriber
 
 
 class Recorder(StepSubscriber):

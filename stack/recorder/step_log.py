@@ -17,7 +17,7 @@ import rerun as rr
 from stack.recorder import entities as E
 from stack.recorder.columns import ColumnBuffer
 from stack.recorder.robot3d import Robot3D
-from stack.step import ChunkEvent, StepRecord
+from stack.runtime.step import ChunkEvent, StepRecord
 
 STAGE_COLORS = {  # measured: what happened; command: what was sent; the rest: on the way
     "measured": (230, 230, 230),

@@ -31,7 +31,7 @@ import rerun as rr
 from stack.errors import UserError
 from stack.recorder.repair import cut_torn_tail
 from stack.recorder.step_log import StepLogger
-from stack.step import StepRecord
+from stack.runtime.step import StepRecord
 
 log = logging.getLogger("stack.recorder")
 APPLICATION_ID = "core_vla_stack"  # the blueprint belongs to this application id

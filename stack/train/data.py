@@ -1,4 +1,4 @@
-"""Training samples from `stack demos` datasets (stack/dataset.py), memory-mapped.
+"""Training samples from `stack demos` datasets (stack/data/dataset.py), memory-mapped.
 
 A sample is one stored frame at control step k and the chunk `action[k : k + H + 1]`
 that followed it, padded at the episode's end by repeating the last action (the robot
@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from stack.dataset import DatasetInfo, complete_episodes, load_episode
+from stack.data.dataset import DatasetInfo, complete_episodes, load_episode
 from stack.errors import UserError
 
 # A joint the demonstrations barely move must not amplify sensor noise into huge

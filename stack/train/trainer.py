@@ -24,7 +24,7 @@ from torch.optim.swa_utils import AveragedModel
 import policy
 from stack import config as stack_config
 from stack.errors import UserError
-from stack.progress import bar
+from stack.runtime.progress import bar
 from stack.train import state as ckpt
 from stack.train.augment import random_shift, sensor_holes, state_noise
 from stack.train.config import TrainConfig

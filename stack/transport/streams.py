@@ -22,7 +22,7 @@ import numpy as np
 import zenoh
 
 from robots.aloha.interface import LinkHealth, Observation
-from stack.step import StepRecord, StepSubscriber
+from stack.runtime.step import StepRecord, StepSubscriber
 from stack.transport import keys
 from stack.transport.codec import DecodeError, decode, encode
 

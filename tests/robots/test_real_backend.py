@@ -9,7 +9,7 @@ from robots.aloha.config import GripperCalibration, RealConfig, RobotConfig
 from robots.aloha.description import load_description
 from robots.aloha.errors import RobotError
 from robots.aloha.real_backend import RealBackend
-from stack.robot_factory import load_robot_config
+from stack.setup.robots import load_robot_config
 from tests.robots.fake_driver import FakeDriver, SlowOpenDriver
 
 D = load_description()

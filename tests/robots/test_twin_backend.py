@@ -108,8 +108,8 @@ def test_config_errors_are_one_line():
 
 def test_make_backend_checks_task_params():
     from stack.errors import UserError
-    from stack.robot_factory import load_robot_config, make_backend
-    from stack.run_config import TaskConfig
+    from stack.setup.robots import load_robot_config, make_backend
+    from stack.setup.run_config import TaskConfig
 
     cfg = load_robot_config("aloha_twin")
     task = TaskConfig(name="pick_vegetables", prompt="pick", episode_s=5.0)

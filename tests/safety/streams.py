@@ -7,7 +7,7 @@ the depth cameras see a table plane and a nearer block, with physical-camera noi
 (about 1 mm) and a few per cent of holes; the wrist cameras have no reading on the lower
 62 % of the image (their own fingers, too near), as in the twin. Frames carry the stamp
 of their capture.
-Faults come from the real injectors (stack.faults_camera), at the sensor boundary.
+Faults come from the real injectors (stack.faults.camera), at the sensor boundary.
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ from safety.joints import JointMonitor
 from safety.layer import Safety
 from safety.link import LinkMonitor
 from safety.supervisor import ChunkStatus
-from stack.faults import FaultPlan
+from stack.faults.plan import FaultPlan
 from tests.safety.streams import CAMS, DT, LOWER, UPPER, VMAX, Rig
 
 T_FAULT = 1.0

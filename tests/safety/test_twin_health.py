@@ -11,7 +11,7 @@ from robots.aloha.twin_backend import TwinBackend  # noqa: E402
 from safety.config import SafetyConfig  # noqa: E402
 from safety.layer import Safety  # noqa: E402
 from safety.supervisor import ChunkStatus  # noqa: E402
-from stack.faults import FaultPlan  # noqa: E402
+from stack.faults.plan import FaultPlan  # noqa: E402
 
 
 def test_twin_depth_drop_and_recovery_with_no_false_alarm():

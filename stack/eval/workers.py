@@ -1,0 +1,74 @@
+"""Seeded episodes over worker processes (evaluation, demonstrations, drills).
+
+One pool for all of them: `parallel_map` runs a module-level function over items in
+spawned processes (one torch thread each) and yields results as they finish. An
+episode depends only on its seed, so a result is the same whichever worker ran it and
+in whatever order. `run_seeds` is the common case: each worker prepares its run
+context once (configs, policy) and then runs whole episodes.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Any
+
+from stack.setup import assemble
+
+EpisodeFn = Callable[[assemble.RunContext, int], dict[str, Any]]
+
+_ctx: assemble.RunContext | None = None
+_fn: EpisodeFn | None = None
+
+
+def _one_thread(init: Callable[..., None] | None, *initargs: Any) -> None:
+    import torch
+
+    torch.set_num_threads(1)  # one core per worker process
+    if init is not None:
+        init(*initargs)
+
+
+def parallel_map(fn: Callable[..., Any], items: Sequence[Any], workers: int,
+                 initializer: Callable[..., None] | None = None,
+                 initargs: tuple[Any, ...] = ()) -> Iterator[tuple[int, Any]]:
+    """Yield (index, fn(*item)) as each finishes; `fn` must be a module-level function
+    and each item a tuple of its arguments."""
+    # spawn: MuJoCo's GL contexts and torch's threads do not survive a fork.
+    with ProcessPoolExecutor(
+        min(workers, len(items)),
+        mp_context=mp.get_context("spawn"),
+        initializer=_one_thread,
+        initargs=(initializer, *initargs),
+    ) as pool:
+        futures = {pool.submit(fn, *item): i for i, item in enumerate(items)}
+        for fut in as_completed(futures):
+            yield futures[fut], fut.result()
+
+
+def _init(prepare_kwargs: dict[str, Any], fn: EpisodeFn) -> None:
+    global _ctx, _fn
+    _ctx, _fn = assemble.prepare(**prepare_kwargs), fn
+
+
+def _one(seed: int) -> dict[str, Any]:
+    assert _ctx is not None and _fn is not None
+    return _fn(_ctx, seed)
+
+
+def run_seeds(
+    ctx: assemble.RunContext,
+    prepare_kwargs: dict[str, Any],
+    seeds: list[int],
+    fn: EpisodeFn,
+    workers: int,
+) -> Iterator[tuple[int, dict[str, Any]]]:
+    """Yield (seed, result) as episodes finish; `fn` must be a module-level function."""
+    if workers <= 1 or len(seeds) <= 1:
+        for s in seeds:
+            yield s, fn(ctx, s)
+        return
+    items = [(s,) for s in seeds]
+    for i, result in parallel_map(_one, items, workers, _init, (prepare_kwargs, fn)):
+        yield seeds[i], result

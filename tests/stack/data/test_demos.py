@@ -1,0 +1,165 @@
+"""`stack demos`: the dataset format on a short scripted episode; resume skips done seeds."""
+
+import json
+
+import numpy as np
+import pytest
+
+from stack.cli import main
+from stack.data.dataset import DatasetInfo, complete_episodes, load_episode
+
+FAST = [
+    "--set",
+    "task.episode_s=0.3",
+    "--set",
+    "robot.twin.camera.width=64",
+    "--set",
+    "robot.twin.camera.height=64",
+]
+
+
+def test_demos_write_a_loadable_dataset_and_resume(tmp_path, capsys):
+    out = tmp_path / "demos"
+    argv = [
+        "demos",
+        "--task",
+        "pick_vegetables",
+        "--episodes",
+        "1",
+        "--seed",
+        "7",
+        "--out",
+        str(out),
+        "--image-size",
+        "32",
+        "--stride",
+        "3",
+        "--workers",
+        "1",
+        "--keep-failed",
+        *FAST,
+    ]
+    assert main(argv) == 0
+    info = DatasetInfo.read(out)
+    assert (info.task, info.image_size, info.stride, info.depth_noise) == (
+        "pick_vegetables",
+        32,
+        3,
+        "pseudo",
+    )
+    (ep,) = complete_episodes(out)
+    data = load_episode(ep)
+    steps = 15  # 0.3 s at 50 Hz
+    assert data["action"].shape == (steps, 14) and data["target"].shape == (steps, 14)
+    assert list(data["frame_step"]) == [0, 3, 6, 9, 12]
+    assert data["rgb"].shape == (5, 3, 32, 32, 3) and data["rgb"].dtype == np.uint8
+    assert data["depth"].dtype == np.uint16 and data["depth"].max() > 0
+    assert np.all(np.isfinite(data["state"]))
+    assert json.loads((ep / "meta.json").read_text())["seed"] == 7
+    capsys.readouterr()
+    assert main(argv) == 0  # resumes: nothing new to do
+    assert "1 already there, 0 new" in capsys.readouterr().out
+
+
+def test_demos_refuse_a_different_dataset_folder(tmp_path, capsys):
+    out = tmp_path / "demos"
+    base = [
+        "demos",
+        "--task",
+        "pick_vegetables",
+        "--episodes",
+        "1",
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        "--keep-failed",
+        *FAST,
+    ]
+    assert main([*base, "--image-size", "32"]) == 0
+    capsys.readouterr()
+    assert main([*base, "--image-size", "48"]) == 2
+    assert "different dataset" in capsys.readouterr().err
+    # the same settings in another twin scene (a heavier cucumber) are refused too
+    scene = DatasetInfo.read(out).scene
+    assert len(scene) == 16
+    assert main([*base, "--image-size", "32", "--set", "task.twin.cucumber_mass=0.1"]) == 2
+    err = capsys.readouterr().err
+    assert "another twin scene" in err and scene in err and err.count("\n") == 1
+    assert DatasetInfo.read(out).scene == scene  # nothing rewritten
+
+
+def _demos_argv(out, *extra):
+    return ["demos", "--task", "pick_vegetables", "--episodes", "1", "--out", str(out),
+            "--image-size", "32", "--workers", "1", *extra, *FAST]
+
+
+@pytest.mark.parametrize(
+    "setting, match",
+    [
+        ("task.settle_s=.nan", "settle_s"),  # the run config: checked when it loads
+        ("robot.twin.depth_noise.params.bogus=1", "twin.depth_noise"),  # when the twin builds
+    ],
+)
+def test_demos_refused_write_nothing(setting, match, tmp_path, capsys):
+    out = tmp_path / "demos"
+    assert main(_demos_argv(out, "--set", setting)) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("stack: error: ") and err.count("\n") == 1 and match in err
+    assert not out.exists()  # no folder, no dataset.json
+
+
+@pytest.mark.parametrize(
+    "content, match",
+    [(b"[1]", "is not a JSON object"), (b"\xff\xfe{}", "is not UTF-8 text")],
+)
+def test_demos_refuse_a_folder_with_a_bad_dataset_json(content, match, tmp_path, capsys):
+    out = tmp_path / "demos"
+    out.mkdir()
+    (out / "dataset.json").write_bytes(content)
+    assert main(_demos_argv(out)) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and match in err and "stack demos" in err
+    assert (out / "dataset.json").read_bytes() == content  # left as it was
+    assert [p.name for p in out.iterdir()] == ["dataset.json"]
+
+
+def test_perturbed_demos_push_the_arms_and_keep_the_experts_clean_targets(tmp_path):
+    def demos(out, *extra):
+        argv = ["demos", "--task", "fold", "--episodes", "1", "--seed", "3", "--out", str(out),
+                "--image-size", "32", "--workers", "1", "--keep-failed", *extra, *FAST]
+        assert main(argv) == 0
+        return load_episode(complete_episodes(out)[0])
+
+    clean = demos(tmp_path / "clean")
+    pushed = demos(tmp_path / "pushed", "--perturb", "0.1")
+    assert DatasetInfo.read(tmp_path / "pushed").perturb == 0.1
+    np.testing.assert_array_equal(pushed["target"], clean["target"])  # labels: the expert's
+    drift = np.abs(pushed["state"] - clean["state"]).max(axis=0)
+    assert drift[[0, 1, 2, 3, 4, 5, 7, 8, 9, 10, 11, 12]].max() > 1e-3  # the arms moved off
+    assert drift[[6, 13]].max() < 1e-3  # grippers untouched
+
+
+def test_smooth_offset_starts_at_zero_is_smooth_seeded_and_spares_the_grippers():
+    from stack.data.perturb import SmoothOffset
+
+    off = SmoothOffset(0.05, seed=1, period_s=0.5)
+    ts = np.arange(0.0, 20.0, 0.002)
+    x = np.stack([off(t) for t in ts])
+    assert np.all(x[0] == 0) and np.all(x[:, [6, 13]] == 0)
+    assert 0.03 < x[:, :6].std() < 0.07
+    v = np.diff(x, axis=0) / 0.002
+    assert np.abs(np.diff(v, axis=0)).max() < 0.05  # no velocity jump (C1)
+    np.testing.assert_array_equal(SmoothOffset(0.05, seed=1, period_s=0.5)(7.3), off(7.3))
+    assert not np.array_equal(SmoothOffset(0.05, seed=2, period_s=0.5)(7.3), off(7.3))
+
+
+def test_runs_and_evaluations_start_off_the_demonstration_seeds():
+    """Default seeds: demonstrations from 0, runs and evaluations from 10000, so a policy
+    trained on default demonstrations is not run on its own training seeds by default."""
+    from stack.cli import build_parser
+
+    parse = build_parser().parse_args
+    assert parse(["demos", "--task", "fold", "--episodes", "5", "--out", "d"]).seed == 0
+    assert parse(["run", "--robot", "aloha_twin", "--task", "fold"]).seed == 10000
+    assert parse(["eval", "--task", "fold"]).seed == 10000
