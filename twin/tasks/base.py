@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 
 if TYPE_CHECKING:
-    from ..world import World
+    from ..scene import JointMap
 
 
 @dataclass
@@ -20,6 +20,23 @@ class TaskScore:
     success: bool = False  # full score
     # what the rubric last measured (lengths in metres), so a failed episode says why
     measures: dict[str, float] = field(default_factory=dict)
+
+
+class WorldView(Protocol):
+    """What a task's expert reads of the world it acts in (twin.world.World is one).
+    A face of its own, so that tasks never import the world that imports them."""
+
+    task: Task
+    episode: int  # counts resets: an expert replans when it changes
+    joints: JointMap  # where the 14-vector lives in the model
+    joint_ranges: dict[str, tuple[float, float]] | None
+
+    @property
+    def time(self) -> float: ...
+
+    def qpos14(self) -> np.ndarray: ...
+
+    def ground_truth(self) -> dict[str, np.ndarray]: ...
 
 
 class Expert(Protocol):
@@ -70,5 +87,5 @@ class Task:
     def ground_truth(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
         return {}
 
-    def expert(self, world: World) -> Expert:
+    def expert(self, world: WorldView) -> Expert:
         raise NotImplementedError(f"task {self.name!r} has no scripted expert")

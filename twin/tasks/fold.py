@@ -38,7 +38,7 @@ from .base import Task, TaskScore
 from .fold_scorer import FoldRubric, FoldScorer
 
 if TYPE_CHECKING:
-    from ..world import World
+    from .base import WorldView
 
 TABLE_Z = scene.TABLE_CENTER[2] + scene.TABLE_HALF[2]
 FINGER_GEOMS = tuple(
@@ -214,7 +214,7 @@ class FoldTask(Task):
             "cloth/flat_vertices": self._flat.copy(),
         }
 
-    def expert(self, world: World):
+    def expert(self, world: WorldView):
         from .fold_expert import FoldExpert
 
         return FoldExpert(world)

@@ -28,7 +28,7 @@ import numpy as np
 from .. import scene
 
 if TYPE_CHECKING:
-    from ..world import World
+    from .base import WorldView
 
 # The pinch point on the gripper link's x axis: between the finger pads, 8 mm up from the
 # finger tips (at 0.1537 m), so a pinch point 1 cm above the table leaves the tips 2 mm
@@ -146,7 +146,7 @@ class _ArmPath:
 class FoldExpert:
     """The scripted expert bound to a fold world (see the module docstring)."""
 
-    def __init__(self, world: World, motion: FoldMotion | None = None, sample_dt: float = 0.02):
+    def __init__(self, world: WorldView, motion: FoldMotion | None = None, sample_dt: float = 0.02):
         self.world = world
         self.motion = motion or FoldMotion()
         self.sample_dt = sample_dt
