@@ -19,6 +19,8 @@ import yaml
 
 from policy.errors import PolicyError
 
+# robots/aloha/description.py's camera names (policy/ cannot import robots/):
+# tests/robots/test_description.py keeps them equal.
 ALOHA_CAMERAS = ("cam_high", "cam_left_wrist", "cam_right_wrist")
 
 

@@ -56,6 +56,8 @@ def finger_gap(opening: float) -> float:
     return 2.0 * opening - 0.0448
 
 
+# The same names as robots/aloha/description.py (twin/ cannot import robots/):
+# tests/robots/test_description.py keeps them equal.
 CAMERAS = ("cam_high", "cam_left_wrist", "cam_right_wrist")
 
 TABLE_HALF = (0.6096, 0.381, 0.015)  # the gym-aloha tabletop slab, metres

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-CAMERAS = ["cam_high", "cam_left_wrist", "cam_right_wrist"]
+from robots.aloha.description import CAMERAS
 
 
 def _positive(value: float, name: str) -> None:

@@ -28,9 +28,12 @@ DEFAULT_YAML = HERE / "description.yaml"
 SIDES = ("left", "right")
 ARM_JOINTS = ("waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotate")
 JOINTS = (*ARM_JOINTS, "gripper")  # one arm's slots in the joint vector
+# The joint vector and the cameras (DESIGN.md section 4): their one home. twin/ and policy/
+# cannot import robots/ and spell the same names; tests/robots/test_description.py checks them.
 JOINT_NAMES = tuple(f"{side}_{j}" for side in SIDES for j in JOINTS)
 GRIPPER_INDEX = (6, 13)
 ARM_INDEX = tuple(i for i in range(14) if i not in GRIPPER_INDEX)
+CAMERAS = ("cam_high", "cam_left_wrist", "cam_right_wrist")  # the ALOHA dataset names
 ROOT_LINK = "world"
 
 
@@ -54,9 +57,7 @@ class DescriptionConfig:
     grippers: dict[str, GripperMapConfig]
     urdf: str = "urdf/aloha_vx300s.urdf"
     control_hz: float = 50.0
-    cameras: list[str] = field(
-        default_factory=lambda: ["cam_high", "cam_left_wrist", "cam_right_wrist"]
-    )
+    cameras: list[str] = field(default_factory=lambda: list(CAMERAS))
 
 
 @dataclass(frozen=True)

@@ -11,12 +11,13 @@ from typing import Protocol
 
 import numpy as np
 
+from robots.aloha.description import ARM_INDEX, ARM_JOINTS, GRIPPER_INDEX, SIDES
 from stack.errors import UserError
 
-ARM_JOINTS = ("waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotate")
-SIDES = ("left", "right")
-ARM = np.r_[0:6, 7:13]  # arm entries of the 14-vector (radians)
-GRIPPERS = np.array([6, 13])  # gripper entries (normalized, 0 closed, 1 open)
+__all__ = ["ARM", "ARM_JOINTS", "GRIPPERS", "SIDES", "JointLimits", "check_limits"]
+
+ARM = np.array(ARM_INDEX)  # arm entries of the 14-vector (radians)
+GRIPPERS = np.array(GRIPPER_INDEX)  # gripper entries (normalized, 0 closed, 1 open)
 
 
 class JointLimits(Protocol):

@@ -20,14 +20,10 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from robots.aloha.description import CAMERAS, JOINT_NAMES
 from stack.errors import UserError
 
-CAMERAS = ("cam_high", "cam_left_wrist", "cam_right_wrist")
-JOINTS = tuple(
-    f"{side}_{j}" for side in ("left", "right")
-    for j in ("waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotate",
-              "gripper")
-)
+JOINTS = JOINT_NAMES
 GRAMMAR = ("rgb|depth:CAM:FAULT[=VALUE]@START[-END], policy:FAULT[=VALUE]@..., link:drop@..., "
            "joints:JOINT:spike=RAD@...")
 

@@ -12,16 +12,13 @@ from collections.abc import Sequence
 
 import rerun.blueprint as rrb
 
+from robots.aloha.description import CAMERAS as DEFAULT_CAMERAS
+from robots.aloha.description import JOINT_NAMES
 from stack.recorder import entities as E
-
-ARM_JOINTS = (
-    "waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotate", "gripper",
-)
-DEFAULT_CAMERAS = ("cam_high", "cam_left_wrist", "cam_right_wrist")
 
 
 def default_joint_names() -> list[str]:
-    return [f"{side}_{j}" for side in ("left", "right") for j in ARM_JOINTS]
+    return list(JOINT_NAMES)
 
 
 def build(

@@ -12,11 +12,10 @@ import mujoco
 import numpy as np
 import rerun as rr
 
+from robots.aloha.description import ARM_JOINTS, SIDES
 from stack.recorder import entities as E
 from stack.recorder.columns import ColumnBuffer
 
-ARM_JOINTS = ("waist", "shoulder", "elbow", "forearm_roll", "wrist_angle", "wrist_rotate")
-SIDES = ("left", "right")
 # gym-aloha's vx300s finger slide range (m), used when the model does not limit the joint.
 FINGER_RANGE = (0.021, 0.057)
 ROBOT_POSES = E.ROBOT  # the buffer key for the batch of all body poses of a step

@@ -151,3 +151,15 @@ def test_description_yaml_is_validated(tmp_path):
     bad.write_text("home: [1, 2\n")
     with pytest.raises(RobotError, match="not valid YAML"):
         load_description(bad)
+
+
+def test_layers_that_cannot_import_the_description_spell_its_names():
+    """The joint order and camera names have one home (robots/aloha/description.py);
+    twin/ and policy/ may not import it, so their copies are checked here."""
+    import policy.configs
+    import twin.scene
+    from robots.aloha import description
+
+    assert twin.scene.CAMERAS == description.CAMERAS
+    assert policy.configs.ALOHA_CAMERAS == description.CAMERAS
+    assert tuple(twin.scene.JOINT_NAMES) == description.JOINT_NAMES
