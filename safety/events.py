@@ -1,7 +1,7 @@
 """Safety events: every decision the monitors and the supervisor take, with its time.
 
-The fields match stack.runtime.step.SafetyEvent (t, kind, detail), so the stack converts one
-into the other field by field. Kinds keep DESIGN.md section 10's names.
+`Event` is the one event class of the project: the executor, the policy channel and the
+recorder use it too. Kinds keep DESIGN.md section 10's names.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ LINK_LOST = "link_lost"
 SENSOR_OK = "sensor_ok"  # a failed stream is healthy again
 # Reactions
 WATCHDOG = "watchdog"  # the chunk ran out with no new one in sight
+POLICY_UNAVAILABLE = "policy_unavailable"  # a request failed (server gone, deadline): once
 POLICY_NAN = "policy_nan"  # a chunk with NaN/Inf was rejected
 SAFE_HOLD = "safe_hold"
 RESUME = "resume"

@@ -13,13 +13,13 @@ import numpy as np
 
 
 @dataclass
-class Verdict:
+class CommandVerdict:
     ok: bool
     kind: str = ""  # guard_nan | guard_clamp (a range or rate bound), DESIGN.md section 10
     detail: str = ""
 
 
-OK = Verdict(True)
+OK = CommandVerdict(True)
 
 
 class CommandGuard:
@@ -53,7 +53,7 @@ class CommandGuard:
         self.prev2 = self.prev.copy()
         self._prev_step[:] = 0.0
 
-    def check(self, q: np.ndarray) -> Verdict:
+    def check(self, q: np.ndarray) -> CommandVerdict:
         """One fused test on the hot path (NaN fails every comparison); the slow path
         below only runs to name what failed."""
         if q.shape == self.lo.shape and self.prev is not None:
@@ -66,12 +66,13 @@ class CommandGuard:
                 return OK
         return self._diagnose(q)
 
-    def _diagnose(self, q: np.ndarray) -> Verdict:
+    def _diagnose(self, q: np.ndarray) -> CommandVerdict:
         if q.shape != self.lo.shape:
-            return Verdict(False, "guard_nan", f"command has shape {q.shape}, not {self.lo.shape}")
+            return CommandVerdict(False, "guard_nan",
+                                  f"command has shape {q.shape}, not {self.lo.shape}")
         if not np.all(np.isfinite(q)):
             i = int(np.argmin(np.isfinite(q)))
-            return Verdict(False, "guard_nan", f"{self.names[i]} command is {q[i]}: held")
+            return CommandVerdict(False, "guard_nan", f"{self.names[i]} command is {q[i]}: held")
         bad = (q < self.lo) | (q > self.hi)
         if bad.any():
             i = int(np.argmax(bad))
@@ -92,8 +93,8 @@ class CommandGuard:
                 return self._clamp(i, f"accelerates {dstep[i] / self.dt**2:.1f}/s², over its bound")
         return OK
 
-    def _clamp(self, i: int, what: str) -> Verdict:
-        return Verdict(False, "guard_clamp", f"{self.names[i]} {what}: held")
+    def _clamp(self, i: int, what: str) -> CommandVerdict:
+        return CommandVerdict(False, "guard_clamp", f"{self.names[i]} {what}: held")
 
     def accept(self, q: np.ndarray) -> None:
         """Record `q` as sent (a passed command, or the held one)."""

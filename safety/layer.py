@@ -1,6 +1,6 @@
 """The safety layer as the run loop sees it: one call per control step.
 
-    safety = Safety(cfg, cams, depth_cams, lower, upper, v_max)
+    safety = SafetyLayer(cfg, cams, depth_cams, lower, upper, v_max)
     every step:   d = safety.step(robot.now(), obs, robot.link(), ChunkStatus(...))
                   d.z_mod, d.usable_depth  -> what the policy may get
                   d.mode                   -> run | hold | abort | estop
@@ -45,7 +45,7 @@ class StepSafety:
         return self.decision.hold
 
 
-class Safety:
+class SafetyLayer:
     def __init__(
         self,
         cfg: SafetyConfig,

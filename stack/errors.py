@@ -10,6 +10,11 @@ class UserError(Exception):
     """
 
 
+class PolicyUnavailable(Exception):
+    """The policy did not answer (its server is gone, its deadline passed): not a crash.
+    The run loop drops that request and the watchdog decides (stack/runtime/channel.py)."""
+
+
 # The layers below raise their own one-line errors (robots/ cannot import the stack);
 # the CLI treats them as bad input alike: print the line, exit 2.
 BAD_INPUT: tuple[type[Exception], ...] = (UserError, RobotError)

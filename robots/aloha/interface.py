@@ -8,9 +8,12 @@ own mapping from that normalized value to its hardware unit.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
+
+if TYPE_CHECKING:  # for the faces' types only: the description loads the URDF stack
+    from robots.aloha.description import AlohaDescription
 
 
 @dataclass
@@ -51,8 +54,40 @@ class LinkHealth:
     detail: str = ""
 
 
+class Score(Protocol):
+    """A twin task's rubric at one moment (twin.tasks.base.TaskScore)."""
+
+    score: float  # 0..100
+    subgoals: dict[str, bool]
+    success: bool  # full score
+    measures: dict[str, float]  # what the rubric last measured, so a failure says why
+
+
+class TwinRobot(Protocol):
+    """What only the twin has: its own clock, ground truth, a scorer, a scripted expert and
+    a sensor layer that camera faults plug into."""
+
+    def advance(self, dt: float) -> None:
+        """Step the simulation one control period (the twin waits for the loop)."""
+
+    def score(self) -> Score: ...
+
+    def ground_truth(self) -> dict[str, np.ndarray]: ...
+
+    def add_fault(self, injector: Any) -> None:
+        """A camera fault injector (stack/faults/camera.py) for every frame read from now on."""
+
+
 class Robot(Protocol):
     """What the stack needs from an ALOHA, whatever is behind it."""
+
+    @property
+    def description(self) -> AlohaDescription: ...
+
+    @property
+    def twin(self) -> TwinRobot | None:
+        """The twin's extras; None on hardware. A capability, not a guess: the loop steps the
+        twin through it and keeps the wall clock without it."""
 
     def connect(self) -> None: ...
 
@@ -70,3 +105,9 @@ class Robot(Protocol):
 
     def now(self) -> float:
         """The robot clock (s): simulated time in the twin, monotonic wall time on hardware."""
+
+    def kinematics_model(self) -> Any:
+        """The arms' MuJoCo model (mujoco.MjModel) for the executor's IK and collision limits."""
+
+    def scripted_policy(self) -> Any:
+        """The twin's expert with the policy face; hardware refuses with a RobotError."""

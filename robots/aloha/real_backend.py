@@ -49,6 +49,7 @@ NO_HARDWARE = (
 
 
 class RealBackend:
+    twin = None  # hardware: no simulation to step, no ground truth, no scorer
     def __init__(
         self,
         cfg: RobotConfig,

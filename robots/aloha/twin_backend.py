@@ -159,6 +159,11 @@ class TwinBackend:
 
     # ---- the twin's extras --------------------------------------------------------------------
 
+    @property
+    def twin(self) -> TwinBackend:
+        """The twin's extras (advance, score, ground truth, camera faults): this backend."""
+        return self
+
     def advance(self, dt: float) -> None:
         """Step the simulation by dt seconds (a multiple of physics_dt): the sim clock."""
         try:
@@ -210,7 +215,11 @@ class ScriptedPolicy:
     name = "scripted"
     supports_guidance = False
     image_size = None  # takes any image size (it does not look at images)
-    action_dim = 14
+    action_dim = state_dim = 14
+    # It reads ground truth, not depth; but demonstrations record depth and drills judge
+    # the depth monitors with it, so the stack watches depth as for any policy.
+    uses_depth = True
+    num_action_tokens = capacity_ratio = None  # no CoRE layers
 
     def __init__(
         self,

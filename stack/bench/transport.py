@@ -19,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-CAMERAS = ("cam_high", "cam_left_wrist", "cam_right_wrist")
+from robots.aloha.description import CAMERAS
+
 SIDE = 224
 HORIZON = 17  # rows of a chunk (H + 1), as on the policy face
 WARMUP = 30
@@ -32,9 +33,11 @@ class EchoPolicy:
 
     cameras = list(CAMERAS)
     image_size = SIDE
-    action_dim = 14
+    action_dim = state_dim = 14
     horizon = HORIZON
+    uses_depth = True
     supports_guidance = False
+    num_action_tokens = capacity_ratio = None
     name = "echo"
 
     def infer(self, obs: dict, z_mod: int = 1, seed: int = 0, guide: dict | None = None) -> dict:

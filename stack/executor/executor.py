@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from robots.aloha.description import CAMERAS
+from safety.events import Event
 from safety.guard import CommandGuard
 from stack.errors import UserError
 from stack.executor.blending import Chunk, make_blender
@@ -34,7 +36,6 @@ from stack.executor.robot import ARM_JOINTS, SIDES, JointLimits, check_limits
 from stack.executor.schedule import ChunkSchedule, LatencyModel
 from stack.executor.smoothing import Smoother
 from stack.executor.stats import ExecutorStats
-from stack.runtime.step import SafetyEvent
 
 JOINT_NAMES = [f"{s} {n}" for s in SIDES for n in (*ARM_JOINTS, "gripper")]
 START_TOLERANCE = 0.03  # how far past a range bound a start reading may be (sensor noise)
@@ -42,9 +43,9 @@ START_TOLERANCE = 0.03  # how far past a range bound a start reading may be (sen
 
 def warmup_observation(policy, desc: JointLimits) -> dict:
     """A neutral observation for timing a policy: black frames, the home pose."""
-    size = getattr(policy, "image_size", None) or 96
+    size = policy.image_size or 96
     h, w = (size, size) if isinstance(size, int) else tuple(size)[:2]
-    cams = getattr(policy, "cameras", None) or ("cam_high", "cam_left_wrist", "cam_right_wrist")
+    cams = policy.cameras or CAMERAS
     return {
         "images": {c: np.zeros((h, w, 3), np.uint8) for c in cams},
         "depth": {c: np.zeros((h, w), np.float32) for c in cams},
@@ -60,7 +61,7 @@ class ExecStep:
     q_policy: np.ndarray  # the blended target (joint mode: 14 joints; ee mode: 2 x [pose, gripper])
     q_limited: np.ndarray  # after the mink limits filter
     q_command: np.ndarray  # after ruckig and the guard: what to send
-    events: list[SafetyEvent] = field(default_factory=list)
+    events: list[Event] = field(default_factory=list)
     chunk_left: int = 0  # steps left in the newest usable chunk (0: holding its last action)
     nearest_m: float = float("nan")  # nearest collision pair within detection range (m)
     holding: bool = False  # safe hold in force
@@ -94,7 +95,7 @@ class Executor:
         self._limited = np.zeros(14)
         self._command = np.zeros(14)
         self._guide: dict | None = None
-        self._pending_events: list[SafetyEvent] = []
+        self._pending_events: list[Event] = []
         self._hold_pose = np.zeros(14)
         self.holding = False
         self._collision_was_active = False
@@ -196,18 +197,18 @@ class Executor:
         return True
 
     def _refuse(self, t: float, detail: str) -> None:
-        self._pending_events.append(SafetyEvent(t, "guard_nan", detail))
+        self._pending_events.append(Event(t, "guard_nan", detail))
         self.cancel_request()
 
     # -- safe hold -------------------------------------------------------------------
 
-    def safe_hold(self, reason: str, t: float = float("nan")) -> SafetyEvent:
+    def safe_hold(self, reason: str, t: float = float("nan")) -> Event:
         """Brake the arms to rest through ruckig and keep everything there until resume()."""
         self.holding = True
         self.smoother.hold(True)
-        return SafetyEvent(t, "safe_hold", reason)
+        return Event(t, "safe_hold", reason)
 
-    def resume(self, t: float = float("nan")) -> SafetyEvent:
+    def resume(self, t: float = float("nan")) -> Event:
         """Back to the chunks, from where the hold left the robot (chunks from before the
         hold are dropped; until a fresh one is usable the pose is held)."""
         self.holding = False
@@ -218,7 +219,7 @@ class Executor:
         self.schedule.reset()
         self._guide = None
         self._hold_pose = q
-        return SafetyEvent(t, "resume", "executor follows the policy again")
+        return Event(t, "resume", "executor follows the policy again")
 
     # -- the control step ------------------------------------------------------------
 
@@ -239,16 +240,16 @@ class Executor:
             self.limits.step(target, self._limited, joints=not from_chunk)
             if not self.smoother.step(self._limited, self._command):
                 detail = f"ruckig failed ({self.smoother.error}): braked this step"
-                events.append(SafetyEvent(t, "smoothing_fallback", detail))
+                events.append(Event(t, "smoothing_fallback", detail))
         active = self.limits.collision_active
         if active and not self._collision_was_active:
             events.append(
-                SafetyEvent(t, "collision_margin", f"nearest pair at {self.limits.nearest:.3f} m")
+                Event(t, "collision_margin", f"nearest pair at {self.limits.nearest:.3f} m")
             )
         self._collision_was_active = active
         verdict = self.guard.check(self._command)
         if not verdict.ok:
-            events.append(SafetyEvent(t, verdict.kind, verdict.detail))
+            events.append(Event(t, verdict.kind, verdict.detail))
             self._command[:] = self.guard.prev  # hold the last good command
             self.smoother.reset(self._command)
             if self.holding:

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from robots.aloha.interface import LinkHealth, Observation
+from robots.aloha.interface import LinkHealth, Observation, TwinRobot
 from stack.faults.grammar import JOINTS, Fault
 
 
@@ -36,6 +36,18 @@ class FaultyPolicy:
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._policy, name)
+
+    # The face, the wrapped policy's (PolicyFace): written out, so the type says it.
+    name = property(lambda self: self._policy.name)
+    horizon = property(lambda self: self._policy.horizon)
+    action_dim = property(lambda self: self._policy.action_dim)
+    state_dim = property(lambda self: self._policy.state_dim)
+    cameras = property(lambda self: self._policy.cameras)
+    image_size = property(lambda self: self._policy.image_size)
+    uses_depth = property(lambda self: self._policy.uses_depth)
+    supports_guidance = property(lambda self: self._policy.supports_guidance)
+    num_action_tokens = property(lambda self: self._policy.num_action_tokens)
+    capacity_ratio = property(lambda self: self._policy.capacity_ratio)
 
     def infer(self, obs: dict, z_mod: int = 1, seed: int = 0, **kw: Any) -> dict:
         t = self._clock()
@@ -75,6 +87,10 @@ class FaultyRobot:
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._robot, name)
+
+    @property
+    def twin(self) -> TwinRobot | None:  # the wrapped robot's: faults do not stop the clock
+        return self._robot.twin
 
     def _down(self) -> bool:
         t = self._robot.now()

@@ -1,9 +1,14 @@
-"""Asking the policy for chunks while the robot keeps moving.
+"""The policy channel: the life of a chunk request, from asking to an answer.
 
-Two clocks (DESIGN.md section 3). On simulated time the policy is called at once and
-its chunk is held back until `obs_step + delay_steps`, so an evaluation is
-deterministic for a seed and runs as fast as the CPU allows. On the wall clock the
-policy runs on its own thread and the chunk is usable when it arrives.
+    ask -> in flight -> answered: checked by safety, then handed to the executor
+                     -> failed:   dropped (the next step may ask again); the outage is
+                                  reported once, not at every step of it
+
+Two clocks (DESIGN.md section 3), one channel. On simulated time the policy is called
+at once and its chunk is held back until `obs_step + delay_steps`, so an evaluation is
+deterministic for a seed and runs as fast as the CPU allows (`SimulatedInference`). On
+the wall clock the policy runs on its own thread and the chunk is usable when it
+arrives (`ThreadedInference`).
 """
 
 from __future__ import annotations
@@ -11,12 +16,26 @@ from __future__ import annotations
 import math
 import threading
 import time
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from robots.aloha.interface import Observation
+from safety.events import POLICY_UNAVAILABLE, Event
+from stack.errors import PolicyUnavailable
+from stack.executor import Executor
+from stack.runtime.loop_safety import LoopSafety, SafetyVerdict
+from stack.runtime.observation import policy_observation
 from stack.runtime.step import ChunkEvent
+
+if TYPE_CHECKING:  # the face's type only: importing policy/ loads torch
+    from policy.face import PolicyFace
+
+# A policy that does not answer (server gone, deadline passed) is not a crash: the
+# channel drops the request and the watchdog decides.
+NOT_ANSWERED = (PolicyUnavailable, TimeoutError, ConnectionError)
 
 
 @dataclass
@@ -26,6 +45,26 @@ class Request:
     z_mod: int
     seed: int
     guide: dict | None
+
+
+def call_seed(episode_seed: int, step: int) -> int:
+    """The policy's noise seed for the chunk requested at `step`: a function of both."""
+    return (episode_seed * 1_000_003 + step) % (2**31)
+
+
+class Inference(Protocol):
+    """How a request reaches the policy: on simulated time or on its own thread."""
+
+    @property
+    def in_flight(self) -> bool: ...
+
+    def delay_steps(self) -> int: ...
+
+    def submit(self, req: Request) -> None: ...
+
+    def poll(self, step: int) -> ChunkEvent | None: ...
+
+    def close(self) -> None: ...
 
 
 def _chunk(out: dict, req: Request, usable_step: int, latency_s: float) -> ChunkEvent:
@@ -42,12 +81,11 @@ def _chunk(out: dict, req: Request, usable_step: int, latency_s: float) -> Chunk
 class SimulatedInference:
     """Synchronous inference with a simulated latency of `delay_s` (plus injected stalls)."""
 
-    def __init__(self, policy: Any, control_dt: float, delay_s: float) -> None:
+    def __init__(self, policy: PolicyFace, control_dt: float, delay_s: float) -> None:
         self.policy = policy
         self.dt = control_dt
         self.delay_s = delay_s
         self._pending: ChunkEvent | None = None
-        self.in_flight_since: int | None = None
 
     @property
     def in_flight(self) -> bool:
@@ -63,11 +101,10 @@ class SimulatedInference:
         latency = self.delay_s + extra
         usable = req.obs_step + math.ceil(latency / self.dt - 1e-9)
         self._pending = _chunk(out, req, usable, latency)
-        self.in_flight_since = req.obs_step
 
     def poll(self, step: int) -> ChunkEvent | None:
         if self._pending is not None and step >= self._pending.usable_step:
-            chunk, self._pending, self.in_flight_since = self._pending, None, None
+            chunk, self._pending = self._pending, None
             return chunk
         return None
 
@@ -78,7 +115,8 @@ class SimulatedInference:
 class ThreadedInference:
     """Inference on its own thread (`--realtime`, the real robot): latency is real."""
 
-    def __init__(self, policy: Any, control_dt: float, step_clock: Any) -> None:
+    def __init__(self, policy: PolicyFace, control_dt: float,
+                 step_clock: Callable[[], int]) -> None:
         self.policy = policy
         self.dt = control_dt
         self.step_clock = step_clock  # () -> the current control step
@@ -86,7 +124,6 @@ class ThreadedInference:
         self._done: ChunkEvent | None = None
         self._error: BaseException | None = None
         self._thread: threading.Thread | None = None
-        self.in_flight_since: int | None = None
         self._measured: list[float] = []
 
     @property
@@ -102,7 +139,6 @@ class ThreadedInference:
 
     def submit(self, req: Request) -> None:
         t0 = time.monotonic()
-        self.in_flight_since = req.obs_step
 
         def work() -> None:
             try:
@@ -126,13 +162,123 @@ class ThreadedInference:
             chunk, self._done = self._done, None
             error, self._error = self._error, None
         if error is not None:
-            self._thread, self.in_flight_since = None, None
+            self._thread = None
             raise error
         if chunk is not None:
             chunk.usable_step = step
-            self._thread, self.in_flight_since = None, None
+            self._thread = None
         return chunk
 
     def close(self) -> None:
         if self._thread is not None:
             self._thread.join(timeout=5.0)
+
+
+@dataclass
+class Exchange:
+    """What passed between the loop and the policy at one control step."""
+
+    chunk: ChunkEvent | None = None  # a chunk that arrived (and was offered to the executor)
+    sent: dict[str, Any] | None = None  # the policy input of a request sent at this step
+    sent_z_mod: int | None = None  # the z_mod that request carried
+    failure: str = ""  # why the policy did not answer, if it did not
+    events: list[Event] = field(default_factory=list)  # of the arrival
+
+
+class PolicyChannel:
+    """One episode's requests to its policy, and what became of them."""
+
+    def __init__(self, policy: PolicyFace, executor: Executor, safety: LoopSafety, *,
+                 prompt: str, episode_seed: int, control_dt: float, delay_s: float,
+                 realtime: bool) -> None:
+        self.policy, self.executor, self.safety = policy, executor, safety
+        self.prompt, self.episode_seed = prompt, episode_seed
+        self.pending_since: float | None = None  # robot time of the request in flight
+        self._step = 0
+        self._down = False  # no answer since the last failure: that outage was reported
+        self.inference: Inference = (
+            ThreadedInference(policy, control_dt, step_clock=lambda: self._step)
+            if realtime
+            else SimulatedInference(policy, control_dt, delay_s)
+        )
+
+    def receive(self, step: int, t: float) -> Exchange:
+        """A chunk whose time has come, past safety's check and into the executor; or
+        the failure of the request in flight."""
+        self._step = step
+        x = Exchange()
+        chunk, x.failure = self._poll(step)
+        if x.failure:
+            self.executor.cancel_request()
+            self.pending_since = None
+        if chunk is not None:
+            x.events += self._answered(chunk, t, x)
+        return x
+
+    def ask(self, x: Exchange, step: int, t: float, obs: Observation, z_mod: int,
+            verdict: SafetyVerdict) -> list[Event]:
+        """Send a request when the executor wants a chunk (or safety probes a failed
+        policy) and none is in flight; fills in `x` and returns the events it caused."""
+        events: list[Event] = []
+        wanted = verdict.probe_policy or (not verdict.hold and self.executor.wants_chunk(step))
+        if wanted and not self.inference.in_flight and not verdict.abort and not x.failure:
+            events += self._send(x, step, t, obs, z_mod, verdict.depth_cams if z_mod else [])
+        if x.failure and not self._down:  # once per outage, not every step of it
+            events.append(Event(t, POLICY_UNAVAILABLE, x.failure))
+        self._down = self._down or bool(x.failure)
+        return events
+
+    def close(self) -> None:
+        self.inference.close()
+
+    def _send(self, x: Exchange, step: int, t: float, obs: Observation, z_mod: int,
+              depth_cams: list[str]) -> list[Event]:
+        pin = self._input(obs, depth_cams)
+        if pin is None:  # a camera has no frame yet: ask next step; the monitors judge it
+            return []
+        x.sent, x.sent_z_mod = pin, z_mod if pin["depth"] else 0  # no depth frame: RGB only
+        guide = self.executor.begin_request(step, self.inference.delay_steps())
+        req = Request(step, pin, x.sent_z_mod, call_seed(self.episode_seed, step),
+                      guide if self.policy.supports_guidance else None)
+        x.failure = self._submit(req)
+        if x.failure:
+            self.executor.cancel_request()
+            return []
+        self.pending_since = t
+        if x.chunk is None:  # a zero-delay chunk is usable at once
+            chunk, _ = self._poll(step)
+            if chunk is not None:
+                return self._answered(chunk, t, x)
+        return []
+
+    def _answered(self, chunk: ChunkEvent, t: float, x: Exchange) -> list[Event]:
+        """A chunk reaches the executor only past safety's check (NaN/Inf: hold)."""
+        x.chunk, self.pending_since, self._down = chunk, None, False
+        ok, events = self.safety.accept_chunk(chunk, t)
+        if ok and self.executor.add_chunk(chunk.actions, chunk.obs_step, chunk.usable_step):
+            self.safety.chunk_started()
+        elif not ok:
+            self.executor.cancel_request()
+        return events
+
+    def _input(self, obs: Observation, depth_cams: list[str]) -> dict[str, Any] | None:
+        """The observation as this policy takes it; None while one of its cameras has no
+        frame (asking would be refused, or crash it)."""
+        raw = obs.policy_input(self.prompt, with_depth=bool(depth_cams))
+        raw["depth"] = {c: d for c, d in raw["depth"].items() if c in depth_cams}
+        pin = policy_observation(raw, self.policy.image_size, tuple(self.policy.cameras))
+        missing = any(c not in pin["images"] for c in self.policy.cameras)
+        return None if missing else pin
+
+    def _submit(self, req: Request) -> str:
+        try:
+            self.inference.submit(req)
+        except NOT_ANSWERED as e:
+            return f"{type(e).__name__}: {e}"
+        return ""
+
+    def _poll(self, step: int) -> tuple[ChunkEvent | None, str]:
+        try:
+            return self.inference.poll(step), ""
+        except NOT_ANSWERED as e:
+            return None, f"{type(e).__name__}: {e}"

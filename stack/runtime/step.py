@@ -8,13 +8,7 @@ from typing import Any
 import numpy as np
 
 from robots.aloha.interface import Observation
-
-
-@dataclass
-class SafetyEvent:
-    t: float  # robot clock (s)
-    kind: str  # DESIGN.md section 10: z_mod_off, z_mod_on, rgb_stale, safe_hold, guard_clamp, ...
-    detail: str = ""
+from safety.events import Event
 
 
 @dataclass
@@ -40,7 +34,7 @@ class StepRecord:
     z_mod: int
     chunk: ChunkEvent | None = None
     health: dict[str, dict[str, Any]] = field(default_factory=dict)  # sensor -> {state, score}
-    events: list[SafetyEvent] = field(default_factory=list)
+    events: list[Event] = field(default_factory=list)  # DESIGN.md section 10 kinds
     ground_truth: dict[str, np.ndarray] = field(default_factory=dict)  # twin only
     subgoals: dict[str, bool] = field(default_factory=dict)
     policy_input: dict[str, Any] | None = None  # what the policy saw (resized images), if called

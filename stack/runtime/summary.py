@@ -1,5 +1,8 @@
 """An episode's `summary.json` (DESIGN.md section 5) and the audit of what was sent.
 
+`summarize()` makes the summary after the loop from what its subscribers collected:
+the `EventLog` (events, z_mod, holds, what the policy was sent) and the `CommandAudit`.
+
 The audit is independent of the guard: it checks every command the robot received
 against the description's ranges and velocity limits, so `limit_violations` is a
 measurement, not the guard's own opinion of itself.
@@ -16,9 +19,12 @@ from typing import Any
 
 import numpy as np
 
+from robots.aloha.description import ARM_INDEX, AlohaDescription
+from robots.aloha.interface import Score
+from stack.executor import Executor
 from stack.runtime.step import StepRecord, StepSubscriber
 
-ARM_JOINTS = [i for i in range(14) if i not in (6, 13)]  # grippers keep squeezing in a hold
+ARM_JOINTS = list(ARM_INDEX)  # the grippers keep squeezing in a hold
 
 
 class CommandAudit(StepSubscriber):
@@ -40,6 +46,11 @@ class CommandAudit(StepSubscriber):
         self.max_speed_ratio = 0.0
         self._prev: np.ndarray | None = None
         self._digest = hashlib.sha256()
+
+    @classmethod
+    def of(cls, description: AlohaDescription, dt: float) -> CommandAudit:
+        """Against the description's ranges and velocity limits, at control period dt."""
+        return cls(description.lo, description.hi, description.vmax, dt)
 
     @property
     def digest(self) -> str:
@@ -120,6 +131,39 @@ class EventLog(StepSubscriber):
     @property
     def depth_available_fraction(self) -> float:
         return self.z_mod_on_steps / self.steps if self.steps else 0.0
+
+
+def summarize(meta: dict[str, Any], seed: int, log: EventLog, audit: CommandAudit, *,
+              score: Score | None, end_reason: str, executor: Executor, control_dt: float,
+              wall_s: float) -> dict[str, Any]:
+    """summary.json of one episode: `score` is the last step's (None off the twin)."""
+    return {
+        "robot": meta.get("robot"),
+        "task": meta.get("task"),
+        "policy": meta.get("policy"),
+        "policy_note": meta.get("policy_note", ""),
+        "seed": seed,
+        "success": bool(score.success) if score else False,
+        "score": float(score.score) if score else 0.0,
+        "subgoals": dict(score.subgoals) if score else {},
+        "measures": dict(score.measures) if score else {},
+        "steps": log.steps,
+        "sim_time_s": round(log.steps * control_dt, 4),
+        "wall_time_s": round(wall_s, 3),
+        "end_reason": end_reason,
+        "depth_available_fraction": round(log.depth_available_fraction, 4),
+        "z_mod_switches": log.z_mod_switches,
+        "holds": log.holds,
+        "depth_requests_while_off": log.depth_requests_while_off,
+        "modality_routing_without_depth": log.modality_routing_without_depth,
+        "safety_events": log.events,
+        "limit_violations": audit.violations,
+        "non_finite_commands": audit.non_finite,
+        "max_speed_ratio": round(audit.max_speed_ratio, 4),
+        "command_digest": audit.digest,
+        "recording": meta.get("recording"),
+        "executor": {**executor.stats.summary(), "replan": executor.schedule.replan},
+    }
 
 
 def write_json_atomic(path: Path, data: dict[str, Any]) -> None:

@@ -10,15 +10,20 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from robots.aloha.interface import Robot
 from stack.errors import UserError
+from stack.executor import Executor
 from stack.faults.plan import FaultPlan
 from stack.runtime.episode import EpisodeParts, run_episode
+from stack.runtime.loop_safety import LoopSafety
 from stack.runtime.progress import EpisodeProgress
-from stack.runtime.supervision import Supervision
 from stack.setup import policies
 from stack.setup.run_config import RunConfig, load_run_config
+
+if TYPE_CHECKING:  # the face's type only: importing policy/ loads torch
+    from policy.face import PolicyFace
 
 
 @dataclass
@@ -28,7 +33,7 @@ class RunContext:
     faults: list[Any]
     depth: bool
     realtime: bool
-    policy: Any = None  # loaded once; None for the scripted expert (bound to each world)
+    policy: PolicyFace | None = None  # loaded once; None: the scripted expert (of each world)
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -86,9 +91,9 @@ def prepare(
     return ctx
 
 
-def _check_cameras(policy: Any, label: str, robot: str, cameras: list[str]) -> None:
+def _check_cameras(policy: PolicyFace, label: str, robot: str, cameras: list[str]) -> None:
     """A policy fed by cameras the robot does not have would only ever hold (no frames)."""
-    missing = [c for c in getattr(policy, "cameras", ()) if c not in cameras]
+    missing = [c for c in policy.cameras if c not in cameras]
     if missing:
         raise UserError(
             f"policy {label} needs camera {missing[0]!r}, which robot {robot} does not have "
@@ -122,77 +127,15 @@ def run_one(
 
     cfg = ctx.cfg
     robot = make_backend(cfg.robot, cfg.task, seed=seed, source=cfg.sources["task"])
-    closers: list[Any] = []
+    closers: list[Callable[[], None]] = []
     try:
         robot.connect()
         if wrap_robot is not None:
             robot = wrap_robot(robot, seed)
-        plan = FaultPlan(ctx.faults, seed=seed, cameras=cfg.robot.cameras)
-        sensor_hook = hasattr(robot, "add_fault")
-        for injector in plan.camera_injectors() if sensor_hook else []:
-            robot.add_fault(injector)
-        robot = plan.wrap_robot(robot, with_cameras=not sensor_hook)
-        policy = ctx.policy if ctx.policy is not None else robot.scripted_policy()
-        policy = plan.wrap_policy(policy, clock=robot.now, realtime=ctx.realtime)
-        desc = robot.description
-        dt = cfg.control_dt
-        from stack.executor import Executor
-
-        executor = Executor(
-            cfg.executor, desc, robot.kinematics_model(), control_dt=dt,
-            chunk_rows=getattr(policy, "horizon", None),
-        )
-        max_steps = cfg.max_steps
-        subscribers = list(subscribers)
-        recorder = None
-        meta = {
-            "robot": ctx.cfg.robot_name,
-            "task": cfg.task.name,
-            "policy": ctx.policy_label,
-            "policy_note": ctx.policy_note,
-            "seed": seed,
-            "config": cfg.as_dict(),
-            "control_dt": dt,
-            "joint_names": list(desc.joint_names),
-            "cameras": list(desc.cameras),
-            "model": robot.kinematics_model(),
-            "faults": list(ctx.faults),
-            "num_action_tokens": getattr(policy, "num_action_tokens", None),
-        }
-        if record and out_dir is not None:
-            from stack.recorder import Recorder
-
-            out_dir.mkdir(parents=True, exist_ok=True)
-            meta["recording"] = str(out_dir / "episode.rrd")
-            recorder = Recorder(out_dir / "episode.rrd")
-            subscribers.append(recorder)
-        if progress_desc:
-            subscribers.append(EpisodeProgress(max_steps, progress_desc))
-        if ctx.extra.get("publish"):
-            from stack.transport.session import load_config
-            from stack.transport.streams import open_stream_publisher
-
-            publisher = open_stream_publisher(
-                ctx.cfg.robot_name, load_config(ctx.extra["transport"])
-            )
-            closers.append(publisher.close)
-            subscribers.append(publisher)
-        parts = EpisodeParts(
-            robot=robot,
-            policy=policy,
-            executor=executor,
-            safety=Supervision.build(cfg.safety, policy, desc, cfg.robot, ctx.depth),
-            description=desc,
-            prompt=cfg.task.prompt,
-            control_dt=dt,
-            max_steps=max_steps,
-            settle_steps=round(cfg.task.settle_s / dt),
-            delay_s=executor.latency_s(policy),
-            realtime=ctx.realtime,
-            depth_enabled=ctx.depth,
-            subscribers=subscribers,
-            meta=meta,
-        )
+        robot, policy = _with_faults(ctx, robot, seed)
+        parts = _parts(ctx, robot, policy, seed)
+        recorder = _subscribe(ctx, parts, out_dir if record else None, progress_desc, closers)
+        parts.subscribers[:0] = list(subscribers)
         summary = run_episode(parts, seed)
         if recorder is not None:
             summary["recorder"] = recorder.status  # written, dropped, error: was it all kept?
@@ -201,3 +144,76 @@ def run_one(
         for close in closers:
             close()
         robot.close()
+
+
+def _with_faults(ctx: RunContext, robot: Robot, seed: int) -> tuple[Robot, PolicyFace]:
+    """The episode's faults, each where it happens: camera faults in the twin's sensor
+    layer (or, without one, a wrapper around the robot), link and joint faults around the
+    robot, policy faults around the policy."""
+    plan = FaultPlan(ctx.faults, seed=seed, cameras=ctx.cfg.robot.cameras)
+    twin = robot.twin
+    if twin is not None:
+        for injector in plan.camera_injectors():
+            twin.add_fault(injector)
+    robot = plan.wrap_robot(robot, with_cameras=twin is None)
+    policy = ctx.policy if ctx.policy is not None else robot.scripted_policy()
+    return robot, plan.wrap_policy(policy, clock=robot.now, realtime=ctx.realtime)
+
+
+def _parts(ctx: RunContext, robot: Robot, policy: PolicyFace, seed: int) -> EpisodeParts:
+    cfg, desc, dt = ctx.cfg, robot.description, ctx.cfg.control_dt
+    executor = Executor(cfg.executor, desc, robot.kinematics_model(), control_dt=dt,
+                        chunk_rows=policy.horizon)
+    meta = {
+        "robot": cfg.robot_name,
+        "task": cfg.task.name,
+        "policy": ctx.policy_label,
+        "policy_note": ctx.policy_note,
+        "seed": seed,
+        "config": cfg.as_dict(),
+        "control_dt": dt,
+        "joint_names": list(desc.joint_names),
+        "cameras": list(desc.cameras),
+        "model": robot.kinematics_model(),
+        "faults": list(ctx.faults),
+        "num_action_tokens": policy.num_action_tokens,
+    }
+    return EpisodeParts(
+        robot=robot,
+        policy=policy,
+        executor=executor,
+        safety=LoopSafety.build(cfg.safety, policy, desc, cfg.robot, ctx.depth),
+        description=desc,
+        prompt=cfg.task.prompt,
+        control_dt=dt,
+        max_steps=cfg.max_steps,
+        settle_steps=round(cfg.task.settle_s / dt),
+        delay_s=executor.latency_s(policy),
+        realtime=ctx.realtime,
+        depth_enabled=ctx.depth,
+        meta=meta,
+    )
+
+
+def _subscribe(ctx: RunContext, parts: EpisodeParts, out_dir: Path | None,
+               progress_desc: str | None, closers: list[Callable[[], None]]) -> Any:
+    """The run's own subscribers: the recording (returned), a progress bar, the zenoh
+    streams; what must be closed after the episode goes to `closers`."""
+    recorder = None
+    if out_dir is not None:
+        from stack.recorder import Recorder
+
+        out_dir.mkdir(parents=True, exist_ok=True)
+        parts.meta["recording"] = str(out_dir / "episode.rrd")
+        recorder = Recorder(out_dir / "episode.rrd")
+        parts.subscribers.append(recorder)
+    if progress_desc:
+        parts.subscribers.append(EpisodeProgress(parts.max_steps, progress_desc))
+    if ctx.extra.get("publish"):
+        from stack.transport.session import load_config
+        from stack.transport.streams import open_stream_publisher
+
+        publisher = open_stream_publisher(ctx.cfg.robot_name, load_config(ctx.extra["transport"]))
+        closers.append(publisher.close)
+        parts.subscribers.append(publisher)
+    return recorder

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from stack.errors import UserError
+from stack.errors import PolicyUnavailable, UserError
 from stack.transport import keys
 from stack.transport.codec import DecodeError, decode
 from stack.transport.messages import (
@@ -36,7 +36,7 @@ PREFIX = "zenoh:"
 _SPEC = re.compile(r"^(?P<endpoint>[a-z]+/[^/]+?)(?:/(?P<name>[A-Za-z0-9_.\-]+))?$")
 
 
-class PolicyTimeout(Exception):
+class PolicyTimeout(PolicyUnavailable):
     """No chunk before the deadline: the run loop's watchdog case."""
 
 
@@ -44,7 +44,7 @@ class PolicyUnreachable(PolicyTimeout):
     """No server answers at all (it died, or the link is down and reconnecting)."""
 
 
-class RemotePolicyError(Exception):
+class RemotePolicyError(PolicyUnavailable):
     """The server answered, but not with a chunk: it rejected the request or failed."""
 
 
@@ -69,6 +69,8 @@ class RemotePolicy:
     action_dim = property(lambda self: self.meta["action_dim"])
     horizon = property(lambda self: self.meta["horizon"])
     supports_guidance = property(lambda self: self.meta["supports_guidance"])
+    state_dim = property(lambda self: self.meta["state_dim"])
+    uses_depth = property(lambda self: self.meta.get("uses_depth", True))
     num_action_tokens = property(lambda self: self.meta.get("num_action_tokens"))
     capacity_ratio = property(lambda self: self.meta.get("capacity_ratio"))
 

@@ -15,12 +15,15 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from stack.transport import keys
 from stack.transport.codec import DecodeError, decode, encode
+
+if TYPE_CHECKING:
+    from policy.face import PolicyFace
 
 VERSION = 1
 MAX_IMAGE_SIDE = 4096
@@ -32,7 +35,7 @@ SEED_RANGE = (0, 2**63)
 # -- meta -------------------------------------------------------------------------------
 
 
-def policy_meta(policy: Any, name: str, identity: str = "") -> dict[str, Any]:
+def policy_meta(policy: PolicyFace, name: str, identity: str = "") -> dict[str, Any]:
     """The served policy's description, read from the policy face.
 
     Its fingerprint covers the description, `identity` (what the server loaded, e.g. a
@@ -44,12 +47,12 @@ def policy_meta(policy: Any, name: str, identity: str = "") -> dict[str, Any]:
         "name": name,
         "cameras": [str(c) for c in policy.cameras],
         "image_size": _plain(policy.image_size),
-        "action_dim": int(getattr(policy, "action_dim", 14)),
-        "state_dim": int(getattr(policy, "state_dim", getattr(policy, "action_dim", 14))),
+        "action_dim": int(policy.action_dim),
+        "state_dim": int(policy.state_dim),
         "horizon": int(policy.horizon),  # rows of a chunk (H + 1), as the policy face says
-        "supports_guidance": bool(getattr(policy, "supports_guidance", False)),
-        "num_action_tokens": _plain(getattr(policy, "num_action_tokens", None)),
-        "capacity_ratio": _plain(getattr(policy, "capacity_ratio", None)),
+        "supports_guidance": bool(policy.supports_guidance),
+        "num_action_tokens": _plain(policy.num_action_tokens),
+        "capacity_ratio": _plain(policy.capacity_ratio),
     }
     # Lets a client notice that the server came back with a different policy.
     own = str(getattr(policy, "fingerprint", ""))

@@ -8,7 +8,7 @@ import pytest
 from robots.aloha.interface import LinkHealth
 from safety.config import JointsConfig, LinkConfig, SafetyConfig
 from safety.joints import JointMonitor
-from safety.layer import Safety
+from safety.layer import SafetyLayer
 from safety.link import LinkMonitor
 from safety.supervisor import ChunkStatus
 from stack.faults.plan import FaultPlan
@@ -17,13 +17,13 @@ from tests.safety.streams import CAMS, DT, LOWER, UPPER, VMAX, Rig
 T_FAULT = 1.0
 
 
-def make_safety(cfg: SafetyConfig | None = None) -> Safety:
-    s = Safety(cfg or SafetyConfig(), CAMS, CAMS, LOWER, UPPER, VMAX)
+def make_safety(cfg: SafetyConfig | None = None) -> SafetyLayer:
+    s = SafetyLayer(cfg or SafetyConfig(), CAMS, CAMS, LOWER, UPPER, VMAX)
     s.check_chunk(0.0, np.zeros((17, 14), np.float32))  # a chunk is running: no watchdog
     return s
 
 
-def run(rig: Rig, safety: Safety, steps: int, until=None):
+def run(rig: Rig, safety: SafetyLayer, steps: int, until=None):
     """Step the synthetic robot; returns (time of the first step where `until` held, log)."""
     log = []
     for k in range(steps):
@@ -169,7 +169,7 @@ def test_link_monitor():
 
 def test_the_robots_camera_period_sets_the_staleness_bound():
     # A 15 Hz camera: its healthy frames are up to 67 ms old, stale only past 167 ms.
-    slow = Safety(SafetyConfig(), CAMS, CAMS, LOWER, UPPER, VMAX, camera_period_s=1 / 15)
+    slow = SafetyLayer(SafetyConfig(), CAMS, CAMS, LOWER, UPPER, VMAX, camera_period_s=1 / 15)
     slow.check_chunk(0.0, np.zeros((17, 14), np.float32))
     rig = Rig(seed=2)
     for k in range(100):

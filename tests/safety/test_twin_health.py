@@ -9,7 +9,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from robots.aloha.twin_backend import TwinBackend  # noqa: E402
 from safety.config import SafetyConfig  # noqa: E402
-from safety.layer import Safety  # noqa: E402
+from safety.layer import SafetyLayer  # noqa: E402
 from safety.supervisor import ChunkStatus  # noqa: E402
 from stack.faults.plan import FaultPlan  # noqa: E402
 
@@ -21,7 +21,7 @@ def test_twin_depth_drop_and_recovery_with_no_false_alarm():
         for inj in FaultPlan(["depth:cam_high:drop@1.0-1.6"], seed=1).camera_injectors():
             robot.add_fault(inj)
         d = robot.description
-        safety = Safety(SafetyConfig(), robot.cameras, robot.cameras, d.lo, d.hi, d.vmax,
+        safety = SafetyLayer(SafetyConfig(), robot.cameras, robot.cameras, d.lo, d.hi, d.vmax,
                         joint_names=list(d.joint_names), camera_period_s=1 / 30)
         policy = robot.scripted_policy()
         zs, chunk, k0 = [], None, 0

@@ -93,6 +93,7 @@ def test_executor_latency_from_config_and_from_timing_a_policy(desc, arms_model,
 
     class SlowPolicy:
         image_size = 32
+        cameras = ("cam_high", "cam_left_wrist", "cam_right_wrist")
         calls = 0
 
         def infer(self, obs, z_mod=1, seed=0, guide=None):

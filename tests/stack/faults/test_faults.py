@@ -151,7 +151,11 @@ def test_holes_nan_and_range_do_what_they_say():
 class Policy:
     """A policy with the DESIGN face: a fixed chunk, whatever it sees."""
 
+    name, horizon, action_dim, state_dim = "fixed", 17, 14, 14
+    cameras = ("cam_high", "cam_left_wrist", "cam_right_wrist")
     image_size = 96
+    uses_depth, supports_guidance = True, False
+    num_action_tokens = capacity_ratio = None
 
     def __init__(self):
         self.calls = 0

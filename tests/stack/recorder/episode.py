@@ -12,8 +12,9 @@ import mujoco
 import numpy as np
 
 from robots.aloha.interface import CameraFrame, Observation
+from safety.events import Event
 from stack.recorder.blueprint import default_joint_names
-from stack.runtime.step import ChunkEvent, SafetyEvent, StepRecord
+from stack.runtime.step import ChunkEvent, StepRecord
 
 CAMERAS = ("cam_high", "cam_left_wrist", "cam_right_wrist")
 SIZE = 224
@@ -77,7 +78,7 @@ def records(n: int, seed: int = 0, replan: int = 8, depth_drop_at: int | None = 
             ]
             chunk = ChunkEvent(actions, step, step + 2, 0.035, routing)
         if depth_drop_at is not None and step == depth_drop_at:
-            events.append(SafetyEvent(t, "z_mod_off", "depth cam_high: no frame"))
+            events.append(Event(t, "z_mod_off", "depth cam_high: no frame"))
         depth_ok = depth_drop_at is None or step < depth_drop_at
         health = {
             f"{cam}/rgb": {"state": "ok", "score": 1.0, "reason": ""} for cam in CAMERAS

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from robots.aloha.interface import Observation
-from stack.runtime.step import SafetyEvent, StepRecord
+from safety.events import Event
+from stack.runtime.step import StepRecord
 from stack.runtime.summary import CommandAudit, EventLog
 
 DT = 0.02
@@ -89,7 +90,7 @@ def test_event_log_counts_z_mod_switches_and_depth_share():
     log = EventLog()
     z = [1, 1, 0, 0, 0, 1, 1, 1]  # two switches, 5 of 8 steps with depth
     for i, zm in enumerate(z):
-        events = [SafetyEvent(t=i * DT, kind="z_mod_off", detail="depth lost")] if i == 2 else []
+        events = [Event(t=i * DT, kind="z_mod_off", detail="depth lost")] if i == 2 else []
         log.on_step(_step(np.zeros(14), i, z_mod=zm, events=events))
     assert log.z_mod_switches == 2
     assert log.depth_available_fraction == pytest.approx(5 / 8)

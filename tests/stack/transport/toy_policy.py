@@ -19,6 +19,7 @@ class ToyPolicy:
     horizon = 9  # rows of a chunk (H + 1), as on the policy face
     state_dim = 14
     supports_guidance = True
+    uses_depth = True
     num_action_tokens = 9
     capacity_ratio = 0.5
 
