@@ -30,6 +30,7 @@ from typing import Literal
 import numpy as np
 
 from safety import events as ev
+from safety.chunks import chunk_problem
 from safety.config import SupervisorConfig
 from safety.health import HealthState
 
@@ -80,15 +81,14 @@ class Supervisor:
     # -- inputs between steps -------------------------------------------------------
     def check_chunk(self, t: float, actions: np.ndarray) -> ChunkCheck:
         """Accept a new chunk, or reject it (NaN/Inf, malformed) and hold at once."""
-        a = np.asarray(actions)
-        if a.ndim == 2 and a.size and a.dtype.kind == "f" and np.all(np.isfinite(a)):
+        problem = chunk_problem(actions)
+        if not problem:
             self._awaiting_since = None
             self._armed = True
             for c in POLICY_CAUSES:
                 self.causes.pop(c, None)
             return ChunkCheck(True)
-        bad = int(np.count_nonzero(~np.isfinite(a))) if a.dtype.kind == "f" else a.size
-        why = f"chunk of shape {a.shape} with {bad} non-finite values rejected"
+        why = f"{problem}: rejected"
         out = [ev.Event(t, ev.POLICY_NAN, why)]
         self._add_cause(t, "policy_nan", why, out)
         return ChunkCheck(False, out)

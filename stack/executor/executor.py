@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from robots.aloha.description import CAMERAS
+from safety.chunks import chunk_problem
 from safety.events import Event
 from safety.guard import CommandGuard
 from stack.errors import UserError
@@ -177,12 +178,9 @@ class Executor:
         usable from `usable_step`. A malformed or non-finite chunk is refused (False, and a
         guard_nan event on the next step): the current chunk keeps running."""
         a = np.asarray(actions)
-        t = obs_step * self.dt
-        if a.ndim != 2 or a.shape[1] != 14 or len(a) < 1:
-            self._refuse(t, f"chunk from step {obs_step} has shape {a.shape}, not [H+1, 14]")
-            return False
-        if not np.all(np.isfinite(a)):
-            self._refuse(t, f"chunk from step {obs_step} holds NaN/Inf: refused")
+        problem = chunk_problem(a)
+        if problem:
+            self._refuse(obs_step * self.dt, f"{problem} (from step {obs_step}): refused")
             return False
         if usable_step < obs_step:
             raise ValueError(f"usable_step {usable_step} is before obs_step {obs_step}")
