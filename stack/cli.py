@@ -1,13 +1,14 @@
 """`stack`: the one console script (DESIGN.md section 5).
 
-Each subcommand imports its implementation lazily, so `stack --help` is instant and a
-command pays only for what it uses. Bad input anywhere below raises `UserError`; this
-module turns it into one line on stderr and exit status 2.
+It only parses: each subcommand's body is in stack/commands/, imported when it runs, so
+`stack --help` is instant and a command pays only for what it uses. Bad input anywhere
+below raises `UserError`; this module turns it into one line on stderr and exit status 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -101,12 +102,7 @@ def _add_episode_args(p: argparse.ArgumentParser, *, robot_default: str | None) 
     )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="stack", description="CoRE-VLA control stack for bimanual ALOHA robots.")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    sub.required = True
-
-    p = sub.add_parser("run", help="run closed-loop episodes and record them")
+def _add_run(p: argparse.ArgumentParser) -> None:
     _add_episode_args(p, robot_default=None)
     p.add_argument("--no-depth", action="store_true", help="run without depth (z_mod = 0)")
     p.add_argument(
@@ -115,9 +111,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="publish state, cameras, health and commands on zenoh (aloha/{robot}/...)",
     )
     p.add_argument("--out", default="runs", help="output folder (default: runs/)")
-    p.set_defaults(handler=_run)
 
-    p = sub.add_parser("eval", help="evaluate a policy over many seeded episodes")
+
+def _add_eval(p: argparse.ArgumentParser) -> None:
     _add_episode_args(p, robot_default="aloha_twin")
     p.add_argument("--depth", choices=("on", "off"), default="on", help="depth available or not")
     p.add_argument(
@@ -129,9 +125,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--record", action="store_true", help="also write each episode's recording")
     p.add_argument("--out", default="runs", help="output folder for eval.json (default: runs/)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.set_defaults(handler=_eval)
 
-    p = sub.add_parser("demos", help="scripted demonstrations from the twin, as a dataset")
+
+def _add_demos(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", default="aloha_twin", help="robot config name (a twin)")
     p.add_argument("--task", required=True, help="task name (configs/tasks)")
     p.add_argument("--episodes", type=_positive_int, required=True, help="seeds to run")
@@ -171,15 +167,15 @@ def build_parser() -> argparse.ArgumentParser:
         "std (rad) while recording the expert's clean targets (default 0: off)",
     )
     add_overrides(p)
-    p.set_defaults(handler=_demos)
 
-    p = sub.add_parser("train", help="train CoRE-VLA (or the dense ablation) on demonstrations")
-    from stack.commands.train import add_arguments as add_train_arguments
 
-    add_train_arguments(p)
-    p.set_defaults(handler=_train)
+def _add_train(p: argparse.ArgumentParser) -> None:
+    from stack.commands.train import add_arguments
 
-    p = sub.add_parser("drill", help="run the sensor-fault drills: a pass/fail report")
+    add_arguments(p)
+
+
+def _add_drill(p: argparse.ArgumentParser) -> None:
     p.add_argument("names", nargs="*", metavar="NAME", help="drills to run (configs/drills.yaml)")
     p.add_argument("--all", dest="all_", action="store_true", help="run the whole catalog")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -190,9 +186,9 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="drills in parallel over processes (default: number of cores)",
     )
-    p.set_defaults(handler=_drill)
 
-    p = sub.add_parser("serve-policy", help="serve a policy to robots over zenoh")
+
+def _add_serve_policy(p: argparse.ArgumentParser) -> None:
     p.add_argument("--policy", required=True, help="checkpoint path or policy config name")
     p.add_argument(
         "--listen",
@@ -202,82 +198,60 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--name", default=None, help="the name it is served under (policy/{name}/)")
     p.add_argument("--transport", default="default", help="zenoh config (configs/transport)")
     add_overrides(p, "a transport-config key")
-    p.set_defaults(handler=_serve_policy)
 
-    p = sub.add_parser("check-robot", help="compare the robot's URDF with the twin's MJCF")
+
+def _add_json(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.set_defaults(handler=_check_robot)
 
-    p = sub.add_parser(
-        "review", help="open a recording in the Rerun viewer with the stack's layout"
-    )
+
+def _add_review(p: argparse.ArgumentParser) -> None:
     p.add_argument("path", help="an episode.rrd")
     p.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1")
     p.add_argument("--port", type=_positive_int, default=9090, help="web viewer port (with --web)")
-    p.set_defaults(handler=_review)
 
-    p = sub.add_parser("bench", help="measured performance figures")
+
+def _add_bench(p: argparse.ArgumentParser) -> None:
     p.add_argument("subject", choices=("executor", "policy", "twin", "recorder", "transport"))
-    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.set_defaults(handler=_bench)
+    _add_json(p)
 
+
+# name, help, its arguments, and the body it runs (module:function, imported when run, so
+# `stack --help` is instant and a command pays only for what it uses)
+COMMANDS: tuple[tuple[str, str, Callable[[argparse.ArgumentParser], None], str], ...] = (
+    ("run", "run closed-loop episodes and record them", _add_run,
+     "stack.commands.run:run_command"),
+    ("eval", "evaluate a policy over many seeded episodes", _add_eval,
+     "stack.commands.evaluate:eval_command"),
+    ("demos", "scripted demonstrations from the twin, as a dataset", _add_demos,
+     "stack.commands.demos:demos_command"),
+    ("train", "train CoRE-VLA (or the dense ablation) on demonstrations", _add_train,
+     "stack.commands.train:train_command"),
+    ("drill", "run the sensor-fault drills: a pass/fail report", _add_drill,
+     "stack.commands.drill:drill_command"),
+    ("serve-policy", "serve a policy to robots over zenoh", _add_serve_policy,
+     "stack.commands.serve_policy:serve_policy_command"),
+    ("check-robot", "compare the robot's URDF with the twin's MJCF", _add_json,
+     "stack.commands.check_robot:check_robot_command"),
+    ("review", "open a recording in the Rerun viewer with the stack's layout", _add_review,
+     "stack.commands.review:review_command"),
+    ("bench", "measured performance figures", _add_bench, "stack.commands.bench:bench_command"),
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="stack", description="CoRE-VLA control stack for bimanual ALOHA robots.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    for name, help_, add_arguments, body in COMMANDS:
+        p = sub.add_parser(name, help=help_)
+        add_arguments(p)
+        p.set_defaults(body=body)
     return parser
 
 
-def _run(args: argparse.Namespace) -> int:
-    from stack.commands.run import run_command
-
-    return run_command(args)
-
-
-def _eval(args: argparse.Namespace) -> int:
-    from stack.commands.evaluate import eval_command
-
-    return eval_command(args)
-
-
-def _demos(args: argparse.Namespace) -> int:
-    from stack.commands.demos import demos_command
-
-    return demos_command(args)
-
-
-def _train(args: argparse.Namespace) -> int:
-    from stack.commands.train import train_command
-
-    return train_command(args)
-
-
-def _drill(args: argparse.Namespace) -> int:
-    from stack.commands.drill import drill_main
-
-    return drill_main(args.names, args.all_, args.json, out=args.out, workers=args.workers)
-
-
-def _serve_policy(args: argparse.Namespace) -> int:
-    from stack.commands.serve_policy import serve_policy_main
-
-    return serve_policy_main(
-        args.policy, args.listen, config=args.transport, overrides=args.overrides, name=args.name
-    )
-
-
-def _check_robot(args: argparse.Namespace) -> int:
-    from stack.commands.check_robot import check_robot_command
-
-    return check_robot_command(args)
-
-
-def _review(args: argparse.Namespace) -> int:
-    from stack.commands.review import review
-
-    return review(args.path, web=args.web, port=args.port)
-
-
-def _bench(args: argparse.Namespace) -> int:
-    from stack.commands.bench import bench_command
-
-    return bench_command(args)
+def _body(target: str) -> Callable[[argparse.Namespace], int]:
+    module, _, function = target.partition(":")
+    return getattr(importlib.import_module(module), function)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -289,8 +263,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if last >= 2**31:  # every episode's seed must be a valid seed, not only the first
             parser.error(f"--seed {args.seed} with --episodes {args.episodes} runs seeds past "
                          "2^31 - 1: give a smaller --seed")
-        handler: Callable[[argparse.Namespace], int] = args.handler
-        return handler(args)
+        return _body(args.body)(args)
     except BAD_INPUT as e:
         prog = getattr(e, "prog", None) or "stack"
         print(f"{prog}: error: {e}", file=sys.stderr)

@@ -413,7 +413,6 @@ def _check_gripper_coupling(robot: yourdfpy.URDF, m: _Model, rep: CheckReport) -
 def _check_frames(
     robot: yourdfpy.URDF, m: _Model, rep: CheckReport, tol: Tolerances, samples: int, seed: int
 ) -> None:
-    names = _common_joints(robot, m)
     lo, hi = [], []
     for name in desc_mod.JOINT_NAMES:  # the common range: inside both models' limits
         j, jid = robot.joint_map[name], m.joints[name]
@@ -428,6 +427,42 @@ def _check_frames(
     rng = np.random.default_rng(seed)
     q = lo + rng.random((samples, len(lo))) * (hi - lo)
     frames = [f for f in m.bodies if f in robot.link_map]
+    worst_pos, worst_rot = _worst_frame_errors(robot, m, q, frames)
+    within_p, within_r = 0.0, 0.0
+    for f in frames:
+        for what, worst, t, unit in (
+            ("frame position", worst_pos, tol.length, "m"),
+            ("frame orientation", worst_rot, tol.angle, "rad"),
+        ):
+            size, k = worst[f]
+            if size > t:
+                rep.mismatches.append(
+                    Mismatch(what, f, "FK (yourdfpy)", "mj_kinematics", size, unit,
+                             f"worst of {samples} configurations: #{k}", round_list(q[k]))
+                )
+            elif unit == "m":
+                within_p = max(within_p, size)
+            else:
+                within_r = max(within_r, size)
+    missing = [
+        f"{s}/{link}"
+        for s in desc_mod.SIDES
+        for link in COMPARED_LINKS
+        if f"{s}/{link}" not in frames
+    ]
+    rep.notes.append(
+        f"frames at {samples} seeded configurations ({len(frames)} frames"
+        + (f"; not in both models: {missing}" if missing else "")
+        + f"): largest difference within tolerance {within_p:.2g} m, {within_r:.2g} rad"
+    )
+
+
+def _worst_frame_errors(
+    robot: yourdfpy.URDF, m: _Model, q: np.ndarray, frames: list[str]
+) -> tuple[dict[str, tuple[float, int]], dict[str, tuple[float, int]]]:
+    """Per frame, the largest position (m) and orientation (rad) difference between the
+    URDF's and the MJCF's forward kinematics over the configurations `q`, and where."""
+    names = _common_joints(robot, m)
     worst_pos = dict.fromkeys(frames, (0.0, -1))
     worst_rot = dict.fromkeys(frames, (0.0, -1))
     data = mujoco.MjData(m.model)
@@ -451,41 +486,7 @@ def _check_frames(
                 worst_pos[f] = (dp, k)
             if dr > worst_rot[f][0]:
                 worst_rot[f] = (dr, k)
-    within_p, within_r = 0.0, 0.0
-    for f in frames:
-        for what, worst, t, unit in (
-            ("frame position", worst_pos, tol.length, "m"),
-            ("frame orientation", worst_rot, tol.angle, "rad"),
-        ):
-            size, k = worst[f]
-            if size > t:
-                rep.mismatches.append(
-                    Mismatch(
-                        what,
-                        f,
-                        "FK (yourdfpy)",
-                        "mj_kinematics",
-                        size,
-                        unit,
-                        f"worst of {samples} configurations: #{k}",
-                        round_list(q[k]),
-                    )
-                )
-            elif unit == "m":
-                within_p = max(within_p, size)
-            else:
-                within_r = max(within_r, size)
-    missing = [
-        f"{s}/{link}"
-        for s in desc_mod.SIDES
-        for link in COMPARED_LINKS
-        if f"{s}/{link}" not in frames
-    ]
-    rep.notes.append(
-        f"frames at {samples} seeded configurations ({len(frames)} frames"
-        + (f"; not in both models: {missing}" if missing else "")
-        + f"): largest difference within tolerance {within_p:.2g} m, {within_r:.2g} rad"
-    )
+    return worst_pos, worst_rot
 
 
 def _velocity_summary(robot: yourdfpy.URDF) -> str:

@@ -6,6 +6,7 @@ running and judging stack/drills/run.py; this is the command around them.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import sys
@@ -67,3 +68,7 @@ def drill_main(names: list[str], all_: bool, json_out: bool, out: str | None = "
     else:
         print_table(runs, out_root)
     return 0 if all(r.result.passed for r in runs) else 1
+
+
+def drill_command(args: argparse.Namespace) -> int:
+    return drill_main(args.names, args.all_, args.json, out=args.out, workers=args.workers)

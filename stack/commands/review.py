@@ -9,6 +9,7 @@ the browser-side analytics turned off too (web_viewer.py).
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import re
@@ -205,3 +206,7 @@ def _free_port(avoid: int) -> int:
             port = s.getsockname()[1]
         if port != avoid:
             return port
+
+
+def review_command(args: argparse.Namespace) -> int:
+    return review(args.path, web=args.web, port=args.port)

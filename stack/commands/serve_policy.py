@@ -6,6 +6,7 @@ policy (stack/setup/policies.py), names it, and keeps it up.
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import signal
 import sys
@@ -81,3 +82,8 @@ def serve_policy_main(
         file=sys.stderr,
     )
     return 0
+
+
+def serve_policy_command(args: argparse.Namespace) -> int:
+    return serve_policy_main(args.policy, args.listen, config=args.transport,
+                             overrides=args.overrides, name=args.name)

@@ -161,58 +161,21 @@ def _describe(tp: Any) -> str:
 
 
 def _convert(tp: Any, value: Any, where: str, key: str) -> Any:
+    """`value` as read from YAML, checked and converted to type `tp`; `where` (the file)
+    and `key` (its dotted path) name it in the one-line error."""
     at = f"{where}: '{key}'" if key else where
     origin = get_origin(tp)
     if dataclasses.is_dataclass(tp):
-        if not isinstance(value, dict):
-            raise UserError(f"{at} must be a mapping, got {type(value).__name__}")
-        fields = {f.name: f for f in dataclasses.fields(tp)}
-        unknown = sorted(map(str, set(value) - set(fields)))  # YAML keys may be numbers
-        if unknown:
-            raise UserError(f"{at}: unknown key '{unknown[0]}'; known keys: {', '.join(fields)}")
-        hints = _hints(tp)
-        kwargs = {}
-        for name, f in fields.items():
-            sub = f"{key}.{name}" if key else name
-            if name in value:
-                kwargs[name] = _convert(hints[name], value[name], where, sub)
-            elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                raise UserError(f"{where}: missing required key '{sub}'")
-        try:
-            obj = tp(**kwargs)
-        except (ValueError, TypeError) as e:
-            raise UserError(f"{at}: {e}") from None
-        return obj
+        return _dataclass(tp, value, where, key, at)
     if origin in (typing.Union, types.UnionType):
-        args = get_args(tp)
-        if value is None and type(None) in args:
-            return None
-        errors = []
-        for a in args:
-            if a is type(None):
-                continue
-            try:
-                return _convert(a, value, where, key)
-            except UserError as e:
-                errors.append(str(e))
-        raise UserError(errors[0] if errors else f"{at} has the wrong type")
+        return _union(tp, value, where, key, at)
     if origin is Literal:
         choices = get_args(tp)
         if value not in choices:
             raise UserError(f"{at} must be one of {', '.join(map(str, choices))}, got {value!r}")
         return value
     if origin in (list, tuple):
-        if not isinstance(value, (list, tuple)):
-            raise UserError(f"{at} must be a list, got {type(value).__name__}")
-        args = get_args(tp)
-        if origin is tuple and args and args[-1] is not Ellipsis:
-            if len(value) != len(args):
-                raise UserError(f"{at} must have {len(args)} items, got {len(value)}")
-            pairs = enumerate(zip(args, value, strict=True))
-            return tuple(_convert(a, v, where, f"{key}[{i}]") for i, (a, v) in pairs)
-        item = args[0] if args else Any
-        out = [_convert(item, v, where, f"{key}[{i}]") for i, v in enumerate(value)]
-        return tuple(out) if origin is tuple else out
+        return _sequence(tp, origin, value, where, key, at)
     if origin is dict:
         if not isinstance(value, dict):
             raise UserError(f"{at} must be a mapping, got {type(value).__name__}")
@@ -221,6 +184,61 @@ def _convert(tp: Any, value: Any, where: str, key: str) -> Any:
             _convert(kt, k, where, f"{key}.{k}"): _convert(vt, v, where, f"{key}.{k}")
             for k, v in value.items()
         }
+    return _scalar(tp, value, at)
+
+
+def _dataclass(tp: Any, value: Any, where: str, key: str, at: str) -> Any:
+    if not isinstance(value, dict):
+        raise UserError(f"{at} must be a mapping, got {type(value).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(tp)}
+    unknown = sorted(map(str, set(value) - set(fields)))  # YAML keys may be numbers
+    if unknown:
+        raise UserError(f"{at}: unknown key '{unknown[0]}'; known keys: {', '.join(fields)}")
+    hints = _hints(tp)
+    kwargs = {}
+    for name, f in fields.items():
+        sub = f"{key}.{name}" if key else name
+        if name in value:
+            kwargs[name] = _convert(hints[name], value[name], where, sub)
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise UserError(f"{where}: missing required key '{sub}'")
+    try:
+        return tp(**kwargs)
+    except (ValueError, TypeError) as e:
+        raise UserError(f"{at}: {e}") from None
+
+
+def _union(tp: Any, value: Any, where: str, key: str, at: str) -> Any:
+    """The first member type the value fits; else the first member's complaint."""
+    args = get_args(tp)
+    if value is None and type(None) in args:
+        return None
+    errors = []
+    for a in args:
+        if a is type(None):
+            continue
+        try:
+            return _convert(a, value, where, key)
+        except UserError as e:
+            errors.append(str(e))
+    raise UserError(errors[0] if errors else f"{at} has the wrong type")
+
+
+def _sequence(tp: Any, origin: Any, value: Any, where: str, key: str, at: str) -> Any:
+    if not isinstance(value, (list, tuple)):
+        raise UserError(f"{at} must be a list, got {type(value).__name__}")
+    args = get_args(tp)
+    if origin is tuple and args and args[-1] is not Ellipsis:
+        if len(value) != len(args):
+            raise UserError(f"{at} must have {len(args)} items, got {len(value)}")
+        pairs = enumerate(zip(args, value, strict=True))
+        return tuple(_convert(a, v, where, f"{key}[{i}]") for i, (a, v) in pairs)
+    item = args[0] if args else Any
+    out = [_convert(item, v, where, f"{key}[{i}]") for i, v in enumerate(value)]
+    return tuple(out) if origin is tuple else out
+
+
+def _scalar(tp: Any, value: Any, at: str) -> Any:
     if tp is Any:
         return value
     if tp is bool:
@@ -232,16 +250,7 @@ def _convert(tp: Any, value: Any, where: str, key: str) -> Any:
             raise UserError(f"{at} must be an integer, got {value!r}")
         return value
     if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise UserError(f"{at} must be a number, got {value!r}")
-        try:
-            number = float(value)
-        except OverflowError:
-            number = math.inf
-        if not math.isfinite(number):  # no config of ours means "forever" by .inf or .nan
-            shown = repr(value) if len(repr(value)) <= 24 else f"{repr(value)[:20]}..."
-            raise UserError(f"{at} must be a finite number, got {shown}")
-        return number
+        return _finite(value, at)
     if tp is str:
         if not isinstance(value, str):
             raise UserError(f"{at} must be a string, got {value!r}")
@@ -249,3 +258,16 @@ def _convert(tp: Any, value: Any, where: str, key: str) -> Any:
     if isinstance(tp, type) and isinstance(value, tp):
         return value
     raise UserError(f"{at} must be {_describe(tp)}, got {value!r}")
+
+
+def _finite(value: Any, at: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise UserError(f"{at} must be a number, got {value!r}")
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):  # no config of ours means "forever" by .inf or .nan
+        shown = repr(value) if len(repr(value)) <= 24 else f"{repr(value)[:20]}..."
+        raise UserError(f"{at} must be a finite number, got {shown}")
+    return number

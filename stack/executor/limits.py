@@ -27,7 +27,7 @@ import numpy as np
 import qpsolvers
 
 from stack.errors import UserError
-from stack.executor.config import LimitsConfig
+from stack.executor.config import CollisionConfig, LimitsConfig
 from stack.executor.robot import ARM, ARM_JOINTS, GRIPPERS, SIDES, JointLimits
 
 _SLIDE_OR_HINGE = (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE))
@@ -104,11 +104,40 @@ class LimitsFilter:
         ]
         self.qadr = m.jnt_qposadr[arm_jnt].copy()
         self.vadr = m.jnt_dofadr[arm_jnt].copy()
+        self._set_ranges(desc, arm_jnt)
+        self.configuration = mink.Configuration(m, self.q)
+        self.posture = mink.PostureTask(m, cost=cfg.posture_cost)
+        self.limits: list = [
+            mink.ConfigurationLimit(
+                m, gain=cfg.range_gain, min_distance_from_limits=cfg.range_margin
+            ),
+            mink.VelocityLimit(
+                m,
+                {jnames[j]: desc.vmax[ARM][i] * cfg.velocity_scale for i, j in enumerate(arm_jnt)},
+            ),
+        ]
+        self.collisions = _collision_limits(m, arm_jnt, cfg.collision)
+        self.limits += [limit for limit, _ in self.collisions]
+        frozen = sorted(set(range(m.nv)) - set(self.vadr.tolist()))
+        self.constraints = [mink.DofFreezingTask(m, dof_indices=frozen)] if frozen else []
+        self.frames: list[mink.FrameTask] = _frame_tasks(m, cfg) if mode == "ee" else []
+        self.tasks: list = [*self.frames, self.posture]
+        if mode == "ee":
+            self.posture.set_cost(cfg.ee.posture_cost)
+        self._target = self.q.copy()
+        self._hessian = np.eye(len(self.vadr))
+        self._grip = np.zeros(2)
+        self.nearest = math.nan  # distance of the nearest collision pair in range (m), or NaN
+        self.collision_active = False  # the collision limit cut this step
+        self.fallback = False  # the QP had no solution: stepped toward the range instead
+
+    def _set_ranges(self, desc: JointLimits, arm_jnt: list[int]) -> None:
+        """The description's ranges are the robot's truth; the model's may differ. Joints
+        that are not the arms' (the fingers) are left free, at their open end."""
+        m, cfg, dt = self.model, self.cfg, self.dt
         lo, hi = np.asarray(desc.lo, float), np.asarray(desc.hi, float)
         self.grip_lo, self.grip_hi = lo[GRIPPERS], hi[GRIPPERS]
-        self.grip_step = np.asarray(desc.vmax, float)[GRIPPERS] * cfg.velocity_scale * control_dt
-
-        # The description's ranges are the robot's truth; the model's may differ.
+        self.grip_step = np.asarray(desc.vmax, float)[GRIPPERS] * cfg.velocity_scale * dt
         self.q = m.qpos0.copy()
         for j in range(m.njnt):
             if j in arm_jnt:
@@ -124,79 +153,7 @@ class LimitsFilter:
         self.hi_arm = hi[ARM] - cfg.range_margin
         if np.any(self.lo_arm >= self.hi_arm):
             raise UserError("limits.range_margin leaves no room inside a joint range: lower it")
-        self.arm_step = np.asarray(desc.vmax, float)[ARM] * cfg.velocity_scale * control_dt
-
-        self.configuration = mink.Configuration(m, self.q)
-        self.posture = mink.PostureTask(m, cost=cfg.posture_cost)
-        self.limits: list = [
-            mink.ConfigurationLimit(
-                m, gain=cfg.range_gain, min_distance_from_limits=cfg.range_margin
-            ),
-            mink.VelocityLimit(
-                m,
-                {jnames[j]: desc.vmax[ARM][i] * cfg.velocity_scale for i, j in enumerate(arm_jnt)},
-            ),
-        ]
-        # One mink limit per kind of pair: the arms keep `min_distance` from each other,
-        # the table only `table_min_distance` (grasping on it needs the fingers close).
-        self.collisions: list[tuple[mink.CollisionAvoidanceLimit, float]] = []
-        col = cfg.collision
-        if col.enabled and col.pairs:
-            groups: dict[str, list[int]] = {}
-            for k, s in enumerate(SIDES):  # an arm: every geom under the body above its waist
-                waist_body = m.jnt_bodyid[arm_jnt[6 * k]]
-                groups[f"{s}_arm"] = _subtree_geoms(m, m.body_parentid[waist_body])
-            gnames = [m.geom(g).name for g in range(m.ngeom)]
-            missing = [g for g in col.table_geoms if g not in gnames]
-            if missing:
-                raise UserError(
-                    f"table geom {missing[0]!r} is not in the limits model: set "
-                    "limits.collision.table_geoms to the table's geom names"
-                )
-            groups["table"] = [gnames.index(g) for g in col.table_geoms]
-            for table, dmin, det in (
-                (False, col.min_distance, col.detection_distance),
-                (True, col.table_min_distance, col.table_detection_distance),
-            ):
-                pairs = [
-                    (groups[a], groups[b]) for a, b in col.pairs if ("table" in (a, b)) == table
-                ]
-                if not pairs:
-                    continue
-                kind = _BoxCollisionLimit if table else mink.CollisionAvoidanceLimit
-                limit = kind(
-                    m,
-                    pairs,
-                    gain=col.gain,
-                    minimum_distance_from_collisions=dmin,
-                    collision_detection_distance=det,
-                )
-                self.collisions.append((limit, dmin))
-                self.limits.append(limit)
-        frozen = sorted(set(range(m.nv)) - set(self.vadr.tolist()))
-        self.constraints = [mink.DofFreezingTask(m, dof_indices=frozen)] if frozen else []
-        self.tasks: list = [self.posture]
-        self.frames: list[mink.FrameTask] = []
-        if mode == "ee":
-            bnames = [m.body(b).name for b in range(m.nbody)]
-            for suffix in cfg.ee.frames:
-                b = _find_one(bnames, (suffix,), f"end-effector body ending in {suffix!r}")
-                self.frames.append(
-                    mink.FrameTask(
-                        bnames[b],
-                        "body",
-                        position_cost=cfg.ee.position_cost,
-                        orientation_cost=cfg.ee.orientation_cost,
-                    )
-                )
-            self.tasks = [*self.frames, self.posture]
-            self.posture.set_cost(cfg.ee.posture_cost)
-        self._target = self.q.copy()
-        self._hessian = np.eye(len(self.vadr))
-        self._grip = np.zeros(2)
-        self.nearest = math.nan  # distance of the nearest collision pair in range (m), or NaN
-        self.collision_active = False  # the collision limit cut this step
-        self.fallback = False  # the QP had no solution: stepped toward the range instead
+        self.arm_step = np.asarray(desc.vmax, float)[ARM] * cfg.velocity_scale * dt
 
     def reset(self, q14: np.ndarray) -> None:
         self.q[self.qadr] = q14[ARM]
@@ -313,3 +270,48 @@ class LimitsFilter:
                 self._near(h[live], dmin)
                 self.collision_active |= bool(np.any(G[live] @ result.x >= h[live] - 1e-9))
         return dq
+
+
+def _collision_limits(m: mujoco.MjModel, arm_jnt: list[int],
+                      col: CollisionConfig) -> list[tuple[mink.CollisionAvoidanceLimit, float]]:
+    """One mink limit per kind of pair, with its minimum distance: the arms keep
+    `min_distance` from each other, the table only `table_min_distance` (grasping on it
+    needs the fingers close)."""
+    if not (col.enabled and col.pairs):
+        return []
+    groups: dict[str, list[int]] = {}
+    for k, s in enumerate(SIDES):  # an arm: every geom under the body above its waist
+        waist_body = m.jnt_bodyid[arm_jnt[6 * k]]
+        groups[f"{s}_arm"] = _subtree_geoms(m, m.body_parentid[waist_body])
+    gnames = [m.geom(g).name for g in range(m.ngeom)]
+    missing = [g for g in col.table_geoms if g not in gnames]
+    if missing:
+        raise UserError(
+            f"table geom {missing[0]!r} is not in the limits model: set "
+            "limits.collision.table_geoms to the table's geom names"
+        )
+    groups["table"] = [gnames.index(g) for g in col.table_geoms]
+    out = []
+    for table, dmin, det in (
+        (False, col.min_distance, col.detection_distance),
+        (True, col.table_min_distance, col.table_detection_distance),
+    ):
+        pairs = [(groups[a], groups[b]) for a, b in col.pairs if ("table" in (a, b)) == table]
+        if not pairs:
+            continue
+        kind = _BoxCollisionLimit if table else mink.CollisionAvoidanceLimit
+        limit = kind(m, pairs, gain=col.gain, minimum_distance_from_collisions=dmin,
+                     collision_detection_distance=det)
+        out.append((limit, dmin))
+    return out
+
+
+def _frame_tasks(m: mujoco.MjModel, cfg: LimitsConfig) -> list[mink.FrameTask]:
+    """End-effector mode: one frame task per gripper body named in `ee.frames`."""
+    bnames = [m.body(b).name for b in range(m.nbody)]
+    tasks = []
+    for suffix in cfg.ee.frames:
+        b = _find_one(bnames, (suffix,), f"end-effector body ending in {suffix!r}")
+        tasks.append(mink.FrameTask(bnames[b], "body", position_cost=cfg.ee.position_cost,
+                                    orientation_cost=cfg.ee.orientation_cost))
+    return tasks

@@ -61,86 +61,91 @@ class ViewerFront:
         self.server.server_close()
 
 
-def _handler(front: ViewerFront) -> type[BaseHTTPRequestHandler]:
-    class Handler(BaseHTTPRequestHandler):
-        def log_message(self, format: str, *args: object) -> None:  # quiet: no access log
-            pass
+class _Handler(BaseHTTPRequestHandler):
+    """The recording (byte ranges) from this server; everything else relayed to the
+    viewer's own server, its page with the recording's URL injected."""
 
-        def do_GET(self) -> None:
-            if self.path.split("?")[0].startswith(RECORDING_PATH):
-                self._recording(body=True)
-            else:
-                self._relay()
+    front: ViewerFront  # set on the class that `_handler` makes for one viewer
 
-        def do_HEAD(self) -> None:
-            if self.path.split("?")[0].startswith(RECORDING_PATH):
-                self._recording(body=False)
-            else:
-                self.send_error(405)
+    def log_message(self, format: str, *args: object) -> None:  # quiet: no access log
+        pass
 
-        def _recording(self, body: bool) -> None:
-            """The .rrd, whole or a byte range (the viewer reads the footer's index first)."""
-            size = front.rrd.stat().st_size
-            span = _byte_range(self.headers.get("Range"), size)
-            if span is None:
-                self.send_response(416)
-                self.send_header("Content-Range", f"bytes */{size}")
-                self.end_headers()
-                return
-            start, end = span
-            partial = (start, end) != (0, size - 1)
-            self.send_response(206 if partial else 200)
-            self.send_header("Content-Type", "application/octet-stream")
-            self.send_header("Accept-Ranges", "bytes")
-            self.send_header("Content-Length", str(end - start + 1))
-            if partial:
-                self.send_header("Content-Range", f"bytes {start}-{end}/{size}")
-            self.send_header("Cache-Control", "no-store")
+    def do_GET(self) -> None:
+        if self.path.split("?")[0].startswith(RECORDING_PATH):
+            self._recording(body=True)
+        else:
+            self._relay()
+
+    def do_HEAD(self) -> None:
+        if self.path.split("?")[0].startswith(RECORDING_PATH):
+            self._recording(body=False)
+        else:
+            self.send_error(405)
+
+    def _recording(self, body: bool) -> None:
+        """The .rrd, whole or a byte range (the viewer reads the footer's index first)."""
+        size = self.front.rrd.stat().st_size
+        span = _byte_range(self.headers.get("Range"), size)
+        if span is None:
+            self.send_response(416)
+            self.send_header("Content-Range", f"bytes */{size}")
             self.end_headers()
-            if not body:
-                return
-            with front.rrd.open("rb") as f:
-                f.seek(start)
-                left = end - start + 1
-                while left > 0:
-                    block = f.read(min(left, 1 << 20))
-                    if not block:
-                        break
-                    self.wfile.write(block)
-                    left -= len(block)
+            return
+        start, end = span
+        partial = (start, end) != (0, size - 1)
+        self.send_response(206 if partial else 200)
+        self.send_header("Content-Type", "application/octet-stream")
+        self.send_header("Accept-Ranges", "bytes")
+        self.send_header("Content-Length", str(end - start + 1))
+        if partial:
+            self.send_header("Content-Range", f"bytes {start}-{end}/{size}")
+        self.send_header("Cache-Control", "no-store")
+        self.end_headers()
+        if not body:
+            return
+        with self.front.rrd.open("rb") as f:
+            f.seek(start)
+            left = end - start + 1
+            while left > 0:
+                block = f.read(min(left, 1 << 20))
+                if not block:
+                    break
+                self.wfile.write(block)
+                left -= len(block)
 
-        def _relay(self) -> None:
-            page = self.path.split("?")[0] in ("/", "/index.html")
-            conn = http.client.HTTPConnection(HOST, front.viewer_port, timeout=30)
-            headers = {"Accept-Encoding": "identity" if page else
-                       self.headers.get("Accept-Encoding", "identity")}
-            try:
-                conn.request("GET", self.path, headers=headers)
-                resp = conn.getresponse()
-                body = resp.read() if page else None
-                if page and body is not None:
-                    body = _inject(body)
-                self.send_response(resp.status)
-                if page:  # the browser may fetch from this origin only: no telemetry, no calls out
-                    self.send_header("Content-Security-Policy", "connect-src 'self'")
-                for key, value in resp.getheaders():
-                    if key.lower() not in HOP_BY_HOP:
-                        self.send_header(key, value)
-                length = len(body) if body is not None else resp.getheader("Content-Length")
-                if length is not None:
-                    self.send_header("Content-Length", str(length))
-                self.end_headers()
-                if body is not None:
-                    self.wfile.write(body)
-                else:
-                    shutil.copyfileobj(resp, self.wfile, 1 << 20)
-            except OSError:
-                self.send_error(502, "the Rerun viewer server did not answer")
-            finally:
-                conn.close()
+    def _relay(self) -> None:
+        page = self.path.split("?")[0] in ("/", "/index.html")
+        conn = http.client.HTTPConnection(HOST, self.front.viewer_port, timeout=30)
+        headers = {"Accept-Encoding": "identity" if page else
+                   self.headers.get("Accept-Encoding", "identity")}
+        try:
+            conn.request("GET", self.path, headers=headers)
+            resp = conn.getresponse()
+            body = resp.read() if page else None
+            if page and body is not None:
+                body = _inject(body)
+            self.send_response(resp.status)
+            if page:  # the browser may fetch from this origin only: no telemetry, no calls out
+                self.send_header("Content-Security-Policy", "connect-src 'self'")
+            for key, value in resp.getheaders():
+                if key.lower() not in HOP_BY_HOP:
+                    self.send_header(key, value)
+            length = len(body) if body is not None else resp.getheader("Content-Length")
+            if length is not None:
+                self.send_header("Content-Length", str(length))
+            self.end_headers()
+            if body is not None:
+                self.wfile.write(body)
+            else:
+                shutil.copyfileobj(resp, self.wfile, 1 << 20)
+        except OSError:
+            self.send_error(502, "the Rerun viewer server did not answer")
+        finally:
+            conn.close()
 
-    return Handler
 
+def _handler(front: ViewerFront) -> type[BaseHTTPRequestHandler]:
+    return type("Handler", (_Handler,), {"front": front})
 
 def _byte_range(header: str | None, size: int) -> tuple[int, int] | None:
     """(first, last) byte of a `Range: bytes=...` request (one range), None if unsatisfiable."""

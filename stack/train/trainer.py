@@ -245,12 +245,10 @@ def _window_row(
     rate: float,
     elapsed: float,
 ) -> dict:
-    vals = place.mean(
-        torch.stack([sums[k] for k in ("loss", "fm", "sel", "moe", "grad_norm", "z_mod_rate")]) / n
-    )
+    vals = place.mean(torch.stack([sums[k] for k in WINDOW_KEYS]) / n)
     util = place.mean(util / n) if util.numel() else util
-    keys = ("loss", "fm", "sel", "moe", "grad_norm", "z_mod_rate")
-    row: dict[str, Any] = {"step": step, **{k: float(v) for k, v in zip(keys, vals, strict=True)}}
+    row: dict[str, Any] = {"step": step,
+                           **{k: float(v) for k, v in zip(WINDOW_KEYS, vals, strict=True)}}
     row.update(
         {
             "lr": lrs,
@@ -288,7 +286,7 @@ def validate(run: Run) -> dict[str, float]:
 
 def train(run: Run, out: Path, progress: bool = True) -> dict:
     """Train from run.start to cfg.steps; -> the last metrics row (rank 0) or {}."""
-    cfg, place, model, opt, ema = run.cfg, run.place, run.model, run.opt, run.ema
+    cfg, place, model = run.cfg, run.place, run.model
     loss_fn: nn.Module = LossModule(model)
     if place.distributed:
         # Experts a step routes no token to, or the depth projector on an all-z_mod=0
@@ -296,72 +294,29 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
         ids = [place.device.index] if place.device.type == "cuda" else None
         loss_fn = DistributedDataParallel(loss_fn, device_ids=ids, find_unused_parameters=True)
     order = BatchOrder(len(run.train_ids), cfg.batch, cfg.seed)
-    per = cfg.batch // place.world
     log = MetricsLog(out, run.start, cfg.rerun) if place.main else None
     pbar = bar(
         cfg.steps, f"train {run.meta['policy_config']}", "step", enabled=progress and place.main
     )
     pbar.update(run.start)
-    layers = list(model.cfg.routed_layers)
-    zeros = {
-        k: torch.zeros((), device=place.device)
-        for k in ("loss", "fm", "sel", "moe", "grad_norm", "z_mod_rate")
-    }
-    sums, util, n = dict(zeros), torch.zeros(0), 0
+    window = _Window(place.device)
     elapsed0 = float(run.meta.get("elapsed_before_s", 0.0))
-    t_start = t_win = time.perf_counter()
+    t_start = time.perf_counter()
     row: dict = {}
     params = [p for p in model.parameters() if p.requires_grad]
     for step in range(run.start, cfg.steps):
-        ids = run.train_ids[order.at(step)[place.rank * per : (place.rank + 1) * per]]
-        batch = random_shift(
-            run.data.batch(ids),
-            cfg.augment_shift,
-            np.random.default_rng([cfg.seed, step, place.rank, 1]),
-        )
-        batch = state_noise(
-            batch, cfg.state_noise, np.random.default_rng([cfg.seed, step, place.rank, 2])
-        )
-        batch = sensor_holes(
-            batch,
-            cfg.sensor_holes,
-            np.random.default_rng([cfg.seed, step, place.rank, 3]),
-            cfg.sensor_px,
-        )
-        batch = _to(batch, place.device)
-        lrs = set_lr(opt, step, cfg)
-        loss, info = loss_fn(batch, noise_generator(cfg.seed, step, place.rank, place.device))
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        norm = nn.utils.clip_grad_norm_(params, cfg.clip if cfg.clip > 0 else math.inf)
-        if not (torch.isfinite(loss) and torch.isfinite(norm)):
+        batch = _batch(run, order, step)
+        try:
+            lrs, loss, info, norm = _optimize(run, loss_fn, params, batch, step)
+        except UserError:
             pbar.close()
-            raise UserError(
-                f"the loss became {float(loss)} at step {step}: lower the learning rates or "
-                "check the data, then --resume from the last checkpoint"
-            )
-        opt.step()
-        if ema is not None:
-            ema.update_parameters(model)
-        for k, v in (
-            ("loss", loss),
-            ("fm", info["fm"]),
-            ("sel", info["sel"]),
-            ("moe", info["moe"]),
-            ("grad_norm", norm),
-            ("z_mod_rate", info["z_mod_rate"]),
-        ):
-            sums[k] = sums[k] + v.detach().float()
-        u = info["expert_util"].detach().float()
-        util = util.to(u.device) + u if util.numel() else u.clone()
-        n += 1
+            raise
+        window.add(loss, info, norm)
         done = step + 1
         val_now = len(run.val_ids) > 0 and (done % cfg.val_every == 0 or done == cfg.steps)
         if done % cfg.log_every == 0 or done == cfg.steps or val_now:
-            now = time.perf_counter()
-            row = _window_row(
-                done, sums, n, lrs, util, place, layers, n / (now - t_win), elapsed0 + now - t_start
-            )
+            row = window.row(done, lrs, place, list(model.cfg.routed_layers),
+                             elapsed0 + time.perf_counter() - t_start)
             if val_now and place.main:
                 row.update(validate(run))
             if log is not None:
@@ -370,7 +325,7 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
                 f"loss {row['loss']:.4f} fm {row['fm']:.4f} "
                 f"sel {row['sel']:.4f} moe {row['moe']:.3f}"
             )
-            sums, util, n, t_win = dict(zeros), torch.zeros(0), 0, time.perf_counter()
+            window.reset()
         pbar.update(1)
         if done % cfg.checkpoint_every == 0 or done == cfg.steps:
             _checkpoint(run, out, done, elapsed0 + time.perf_counter() - t_start)
@@ -380,6 +335,73 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
     if run.start < cfg.steps or not (out / "final").exists():
         _final(run, out)
     return row
+
+
+def _batch(run: Run, order: BatchOrder, step: int) -> dict:
+    """This rank's share of the step's batch, augmented (seeded by step and rank), on
+    the device."""
+    cfg, place = run.cfg, run.place
+    per = cfg.batch // place.world
+    ids = run.train_ids[order.at(step)[place.rank * per : (place.rank + 1) * per]]
+
+    def rng(stream: int) -> np.random.Generator:
+        return np.random.default_rng([cfg.seed, step, place.rank, stream])
+
+    batch = random_shift(run.data.batch(ids), cfg.augment_shift, rng(1))
+    batch = state_noise(batch, cfg.state_noise, rng(2))
+    batch = sensor_holes(batch, cfg.sensor_holes, rng(3), cfg.sensor_px)
+    return _to(batch, place.device)
+
+
+def _optimize(run: Run, loss_fn: nn.Module, params: list[torch.Tensor], batch: dict,
+              step: int) -> tuple[dict, torch.Tensor, dict, torch.Tensor]:
+    """One optimizer step (and the EMA's): the learning rates, loss, its parts, grad norm.
+    A non-finite loss or gradient stops training with one line."""
+    cfg, opt = run.cfg, run.opt
+    lrs = set_lr(opt, step, cfg)
+    loss, info = loss_fn(batch, noise_generator(cfg.seed, step, run.place.rank, run.place.device))
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    norm = nn.utils.clip_grad_norm_(params, cfg.clip if cfg.clip > 0 else math.inf)
+    if not (torch.isfinite(loss) and torch.isfinite(norm)):
+        raise UserError(
+            f"the loss became {float(loss)} at step {step}: lower the learning rates or "
+            "check the data, then --resume from the last checkpoint"
+        )
+    opt.step()
+    if run.ema is not None:
+        run.ema.update_parameters(run.model)
+    return lrs, loss, info, norm
+
+
+WINDOW_KEYS = ("loss", "fm", "sel", "moe", "grad_norm", "z_mod_rate")
+
+
+class _Window:
+    """One logging window's sums, kept on the device (no host sync at every step)."""
+
+    def __init__(self, device: torch.device) -> None:
+        self.device = device
+        self.reset()
+
+    def reset(self) -> None:
+        self.sums = {k: torch.zeros((), device=self.device) for k in WINDOW_KEYS}
+        self.util, self.n, self.t0 = torch.zeros(0), 0, time.perf_counter()
+
+    def add(self, loss: torch.Tensor, info: dict, norm: torch.Tensor) -> None:
+        figures = {"loss": loss, "grad_norm": norm,
+                   **{k: info[k] for k in ("fm", "sel", "moe", "z_mod_rate")}}
+        for k in WINDOW_KEYS:
+            self.sums[k] = self.sums[k] + figures[k].detach().float()
+        u = info["expert_util"].detach().float()
+        self.util = self.util.to(u.device) + u if self.util.numel() else u.clone()
+        self.n += 1
+
+    def row(self, step: int, lrs: dict, place: Place, layers: list[int],
+            elapsed: float) -> dict:
+        rate = self.n / (time.perf_counter() - self.t0)
+        return _window_row(step, self.sums, self.n, lrs, self.util, place, layers, rate,
+                           elapsed)
 
 
 def _checkpoint(run: Run, out: Path, step: int, elapsed: float) -> None:

@@ -86,8 +86,13 @@ class PickVegetablesTask(Task):
 
     # --- scene -----------------------------------------------------------------------------
     def build(self, spec: mujoco.MjSpec) -> None:
+        self._build_basket(spec.worldbody)
+        self._build_plate(spec.worldbody)
+        self._build_vegetables(spec.worldbody)
+
+    def _build_basket(self, wb: mujoco.MjsBody) -> None:
+        """An open box on the table, with its upper layer (a tray) at tray_height."""
         p = self.params
-        wb = spec.worldbody
         hx, hy = p.basket_half
         wall, h = 0.006, p.basket_wall_height
         basket = wb.add_body(name="basket", mocap=True, pos=[*p.basket_center, 0.0])
@@ -111,6 +116,9 @@ class PickVegetablesTask(Task):
             pos=[0, 0, p.tray_height - 0.005],
             rgba=[0.7, 0.55, 0.33, 1.0],
         )
+
+    def _build_plate(self, wb: mujoco.MjsBody) -> None:
+        p = self.params
         plate = wb.add_body(name="plate", mocap=True, pos=[*p.plate_center, 0.0])
         plate.add_geom(
             name="plate",
@@ -119,6 +127,10 @@ class PickVegetablesTask(Task):
             pos=[0, 0, p.plate_thickness / 2],
             rgba=list(p.plate_rgba),
         )
+
+    def _build_vegetables(self, wb: mujoco.MjsBody) -> None:
+        """A cucumber (capsule) and an eggplant (ellipsoid with a calyx), free bodies."""
+        p = self.params
         # condim 6: torsional and rolling friction, or the round vegetables roll away on
         # the slightest push (real ones are not perfect solids of revolution).
         friction = [p.friction, 0.01, p.rolling_friction]
