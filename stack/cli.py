@@ -211,7 +211,9 @@ def _add_review(p: argparse.ArgumentParser) -> None:
 
 
 def _add_bench(p: argparse.ArgumentParser) -> None:
-    p.add_argument("subject", choices=("executor", "policy", "twin", "recorder", "transport"))
+    from stack.commands.bench import SUBJECTS
+
+    p.add_argument("subject", choices=SUBJECTS)
     _add_json(p)
 
 

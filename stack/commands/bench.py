@@ -6,7 +6,7 @@ import argparse
 import importlib
 import json
 
-SUBJECTS = ("executor", "policy", "twin", "recorder", "transport")
+SUBJECTS = ("executor", "policy", "twin", "recorder", "transport", "episode")
 
 
 def bench_command(args: argparse.Namespace) -> int:

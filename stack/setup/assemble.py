@@ -120,9 +120,11 @@ def run_one(
     progress_desc: str | None,
     subscribers: Sequence[Any] = (),
     wrap_robot: Callable[[Any, int], Any] | None = None,
+    instrument: Callable[[EpisodeParts], None] | None = None,
 ) -> dict[str, Any]:
     """One episode. `wrap_robot(robot, seed)` may wrap the connected robot (a twin-only
-    tool such as `stack.data.perturb`); fault injection wraps outside it."""
+    tool such as `stack.data.perturb`); fault injection wraps outside it. `instrument`
+    sees the assembled parts before the first step (`stack bench episode` times them)."""
     from stack.setup.robots import make_backend
 
     cfg = ctx.cfg
@@ -136,6 +138,8 @@ def run_one(
         parts = _parts(ctx, robot, policy, seed)
         recorder = _subscribe(ctx, parts, out_dir if record else None, progress_desc, closers)
         parts.subscribers[:0] = list(subscribers)
+        if instrument is not None:
+            instrument(parts)
         summary = run_episode(parts, seed)
         if recorder is not None:
             summary["recorder"] = recorder.status  # written, dropped, error: was it all kept?
@@ -190,6 +194,7 @@ def _parts(ctx: RunContext, robot: Robot, policy: PolicyFace, seed: int) -> Epis
         settle_steps=round(cfg.task.settle_s / dt),
         delay_s=executor.latency_s(policy),
         realtime=ctx.realtime,
+        max_missed=cfg.safety.supervisor.max_missed_deadlines,
         depth_enabled=ctx.depth,
         meta=meta,
     )

@@ -1,0 +1,162 @@
+"""`stack bench episode`: where one episode's wall time goes, stage by stage.
+
+One whole episode per row, through the same path as `stack run` (setup.assemble), with
+the shipped policy of its task, on a held-out seed: fold with depth, fold without depth,
+pick_vegetables with depth. Each stage's wall time is measured by timing the parts'
+own methods for this run only (the episode is the same: its command digest is the one
+`stack run` gives):
+
+- `physics`: the twin's `World.advance` (MuJoCo's steps), less the scorer inside it;
+- `scorer`: the task's rubric (`update` after each advance, `score()` each step);
+- `rendering`: the cameras' frames (`World.render`); `depth_noise`: the depth model;
+- `monitors`: the safety layer's step (health, z_mod, supervisor: `LoopSafety.observe`);
+- `policy`: `infer` on the loop's thread (simulated time; `--realtime` runs it beside);
+- `executor`: blending, limits, ruckig and the guard (`Executor.step`);
+- `recording`: the recorder's share of the loop's thread (its writer has its own);
+- `rest`: everything else of the loop (reading, the channel, subscribers, summary).
+
+`prepare_s` is the set-up before the first step (configs, checkpoint), in-process.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import time
+from typing import Any
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+STAGES = ("physics", "scorer", "rendering", "depth_noise", "monitors", "policy", "executor",
+          "recording", "rest")
+SEED = 10000  # the first held-out seed (`stack run`'s default)
+CASES = (  # label, task, depth
+    ("fold_depth", "fold", True),
+    ("fold_nodepth", "fold", False),
+    ("pick_vegetables_depth", "pick_vegetables", True),
+)
+
+
+class StageClock:
+    """Wall time per stage, from the parts' own methods wrapped for one run."""
+
+    def __init__(self) -> None:
+        self.seconds = dict.fromkeys(STAGES, 0.0)
+        self._inner = 0.0  # scorer time spent inside World.advance
+        self._in_physics = False
+
+    def wrap(self, obj: Any, method: str, stage: str, inside_physics: bool = False) -> None:
+        fn = getattr(obj, method)
+
+        @functools.wraps(fn)
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                dt = time.perf_counter() - t0
+                self.seconds[stage] += dt
+                if inside_physics and self._in_physics:
+                    self._inner += dt
+
+        setattr(obj, method, timed)
+
+    def instrument(self, parts: Any) -> None:
+        """Wrap what one episode's loop calls (stack.runtime.episode.EpisodeParts)."""
+        twin = parts.robot.twin
+        if twin is not None:
+            world = twin.world
+            self._wrap_advance(world)
+            self.wrap(world.task, "update", "scorer", inside_physics=True)
+            self.wrap(world, "score", "scorer")
+            self.wrap(world, "render", "rendering")
+            noise = twin.sensors.noise  # frozen models: time them through a stand-in
+            for cam, model in noise.items():
+                noise[cam] = _TimedNoise(model, self)
+        self.wrap(parts.safety, "observe", "monitors")
+        self.wrap(parts.policy, "infer", "policy")
+        self.wrap(parts.executor, "step", "executor")
+        from stack.recorder import Recorder
+
+        for sub in parts.subscribers:
+            if isinstance(sub, Recorder):
+                self.wrap(sub, "on_step", "recording")
+
+    def _wrap_advance(self, world: Any) -> None:
+        fn = world.advance
+
+        @functools.wraps(fn)
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            t0 = time.perf_counter()
+            self._in_physics = True
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self._in_physics = False
+                self.seconds["physics"] += time.perf_counter() - t0
+
+        world.advance = timed
+
+    def split(self, wall_s: float) -> dict[str, float]:
+        """Seconds per stage; physics without the scorer inside it, `rest` the remainder."""
+        out = dict(self.seconds)
+        out["physics"] -= self._inner
+        out["rest"] = max(0.0, wall_s - sum(v for k, v in out.items() if k != "rest"))
+        return out
+
+
+class _TimedNoise:
+    """A depth-noise model whose apply() is timed (the model itself is frozen)."""
+
+    def __init__(self, model: Any, clock: StageClock) -> None:
+        self.model, self.clock = model, clock
+
+    def apply(self, *args: Any, **kwargs: Any) -> Any:
+        t0 = time.perf_counter()
+        try:
+            return self.model.apply(*args, **kwargs)
+        finally:
+            self.clock.seconds["depth_noise"] += time.perf_counter() - t0
+
+
+def measure(task: str, depth: bool, *, policy: str | None = None, seed: int = SEED,
+            overrides: list[str] = (), record: bool = True,
+            out_dir: Any = None) -> dict[str, Any]:
+    """One instrumented episode: its summary and its seconds per stage."""
+    import tempfile
+    from pathlib import Path
+
+    from stack.setup import assemble
+
+    t0 = time.perf_counter()
+    ctx = assemble.prepare(robot="aloha_twin", task=task, policy=policy, faults=[],
+                           overrides=list(overrides), depth=depth, realtime=False)
+    prepare_s = time.perf_counter() - t0
+    clock = StageClock()
+    with tempfile.TemporaryDirectory() as tmp:
+        where = Path(out_dir or tmp)
+        summary = assemble.run_one(ctx, seed, where if record else None, record=record,
+                                   progress_desc=None, instrument=clock.instrument)
+    wall = float(summary["wall_time_s"])
+    return {"summary": summary, "prepare_s": prepare_s, "wall_s": wall,
+            "sim_s": float(summary["sim_time_s"]), "stages": clock.split(wall)}
+
+
+def run(cases: tuple[tuple[str, str, bool], ...] = CASES) -> dict[str, Any]:
+    import sys
+
+    figures: dict[str, Any] = {"seed": SEED}
+    for label, task, depth in cases:
+        print(f"bench episode: {label} ...", file=sys.stderr, flush=True)
+        m = measure(task, depth)
+        s = m["summary"]
+        figures[f"{label}_policy"] = s["policy"]
+        figures[f"{label}_success"] = s["success"]
+        figures[f"{label}_sim_s"] = m["sim_s"]
+        figures[f"{label}_wall_s"] = round(m["wall_s"], 2)
+        figures[f"{label}_sim_per_wall"] = round(m["sim_s"] / m["wall_s"], 3)
+        figures[f"{label}_prepare_s"] = round(m["prepare_s"], 2)
+        for stage, sec in m["stages"].items():
+            figures[f"{label}_{stage}_s"] = round(sec, 3)
+            figures[f"{label}_{stage}_share"] = round(sec / m["wall_s"], 3)
+    return figures
