@@ -57,6 +57,7 @@ supervisor:
   abort_after_s: 5.0
   first_chunk_timeout_s: 10.0
   watchdog_margin_steps: 0
+  max_missed_deadlines: null   # wall clock: more missed control deadlines end the episode
 
 recovered_after_s: 0.5         # a failed stream is reported healthy after 0.5 s of health
 

@@ -140,6 +140,9 @@ class SupervisorConfig:
     abort_after_s: float = 5.0  # a safe hold longer than this ends the episode
     first_chunk_timeout_s: float = 10.0  # no chunk this long after start or resume: abort
     watchdog_margin_steps: int = 0  # hold when the chunk has this many steps left, none coming
+    # On the wall clock: a loop that missed more control deadlines than this ends the
+    # episode (stack/runtime/pacing.py says what a miss is); None: never.
+    max_missed_deadlines: int | None = None
 
     def __post_init__(self) -> None:
         _positive("supervisor", resume_after_s=self.resume_after_s,

@@ -63,6 +63,9 @@ def health(sensor: str) -> str:
 
 SAFETY_EVENTS = "/safety/events"
 
+# The loop on the wall clock: how late each control step began (ms).
+LOOP_LATENESS = "/loop/lateness_ms"
+
 # Twin ground truth.
 TWIN = "/twin"
 CLOTH = "/twin/cloth"

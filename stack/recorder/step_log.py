@@ -116,6 +116,8 @@ class StepLogger:
         for i, name in enumerate(self.joint_names[: stages.shape[1]]):
             b.add(E.joint(name), "scalars", step, t, stages[:, i])
         b.add(E.Z_MOD, "scalars", step, t, np.array([float(rec.z_mod)]))
+        if rec.lateness_s is not None:
+            b.add(E.LOOP_LATENESS, "scalars", step, t, np.array([1000.0 * rec.lateness_s]))
         self._state(E.Z_MOD, "depth on" if rec.z_mod else "depth off")
         for sensor, h in rec.health.items():
             if "score" in h:

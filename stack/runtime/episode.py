@@ -18,6 +18,7 @@ from robots.aloha.interface import Robot, Score, TwinRobot
 from stack.executor import ExecStep, Executor
 from stack.runtime.channel import Exchange, PolicyChannel
 from stack.runtime.loop_safety import LoopSafety, SafetyVerdict
+from stack.runtime.pacing import LoopClock
 from stack.runtime.step import StepRecord, StepSubscriber
 from stack.runtime.summary import CommandAudit, EventLog, summarize
 
@@ -40,6 +41,7 @@ class EpisodeParts:
     settle_steps: int
     delay_s: float
     realtime: bool = False
+    max_missed: int | None = None  # wall clock: more missed deadlines than this abort
     depth_enabled: bool = True
     subscribers: list[StepSubscriber] = field(default_factory=list)
     meta: dict[str, Any] = field(default_factory=dict)
@@ -54,12 +56,13 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
     channel = PolicyChannel(parts.policy, ex, safety, prompt=parts.prompt, episode_seed=seed,
                             control_dt=parts.control_dt, delay_s=parts.delay_s,
                             realtime=parts.realtime)
-    ending = Ending(parts.settle_steps)
+    ending = Ending(parts.settle_steps, parts.max_missed)
+    clock = LoopClock(parts.control_dt, twin, parts.realtime)
     wall0 = time.monotonic()
     ex.reset(robot.read().qpos)
     try:
         for step in range(parts.max_steps):
-            t_step = time.monotonic()
+            late = clock.start()                                                 # on time?
             obs = robot.read()                                                   # read
             t = robot.now()
             x = channel.receive(step, t)                                         # a chunk
@@ -71,34 +74,41 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
             safety.executed(out)
             score = twin.score() if twin else None
             rec = _record(step, t, obs, out, z_mod, x, verdict, asked, score, twin)  # record
+            rec.lateness_s = late
             for s in subs:
                 s.on_step(rec)
-            if ending.reached(verdict, score):
+            if ending.reached(verdict, score, clock.missed):
                 break
-            _advance(twin, parts.control_dt, t_step, parts.realtime)
+            clock.end()                                       # step the twin, keep the period
     finally:
         channel.close()
     summary = summarize(parts.meta, seed, log, audit, score=ending.score,
                         end_reason=ending.reason, executor=ex, control_dt=parts.control_dt,
-                        wall_s=time.monotonic() - wall0)
+                        wall_s=time.monotonic() - wall0, loop=clock.summary())
     for s in subs:
         s.finish(summary)
     return summary
 
 
 class Ending:
-    """Why the episode ended: an abort, success held for `settle_steps`, or time."""
+    """Why the episode ended: an abort (safety's, or a loop that cannot keep time),
+    success held for `settle_steps`, or time."""
 
-    def __init__(self, settle_steps: int) -> None:
+    def __init__(self, settle_steps: int, max_missed: int | None = None) -> None:
         self.settle_steps = settle_steps
+        self.max_missed = max_missed
         self.reason = "time limit"
         self.score: Score | None = None  # the last one
         self._success_steps = 0
 
-    def reached(self, verdict: SafetyVerdict, score: Score | None) -> bool:
+    def reached(self, verdict: SafetyVerdict, score: Score | None, missed: int = 0) -> bool:
         self.score = score
         if verdict.abort:
             self.reason = f"aborted: {verdict.abort}"
+            return True
+        if self.max_missed is not None and missed > self.max_missed:
+            self.reason = (f"aborted: the loop missed {missed} control deadlines "
+                           f"(safety.supervisor.max_missed_deadlines = {self.max_missed})")
             return True
         self._success_steps = self._success_steps + 1 if score and score.success else 0
         if score and self._success_steps > self.settle_steps:
@@ -120,13 +130,3 @@ def _record(step: int, t: float, obs: Any, out: ExecStep, z_mod: int, x: Exchang
         subgoals=score.subgoals if score else {}, policy_input=x.sent,
         request_z_mod=x.sent_z_mod, holding=out.holding,
     )  # fmt: skip
-
-
-def _advance(twin: TwinRobot | None, dt: float, t_step: float, realtime: bool) -> None:
-    """Move the clock one control period: step the twin, and on the wall clock also wait."""
-    if twin is not None:
-        twin.advance(dt)
-    if realtime or twin is None:
-        left = dt - (time.monotonic() - t_step)
-        if left > 0:
-            time.sleep(left)

@@ -40,6 +40,7 @@ class StepRecord:
     policy_input: dict[str, Any] | None = None  # what the policy saw (resized images), if called
     request_z_mod: int | None = None  # the z_mod that request was sent with
     holding: bool = False  # the executor held the robot (safe hold) at this step
+    lateness_s: float | None = None  # wall clock: how late this step began (None: sim time)
 
 
 class StepSubscriber:

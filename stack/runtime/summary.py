@@ -135,7 +135,7 @@ class EventLog(StepSubscriber):
 
 def summarize(meta: dict[str, Any], seed: int, log: EventLog, audit: CommandAudit, *,
               score: Score | None, end_reason: str, executor: Executor, control_dt: float,
-              wall_s: float) -> dict[str, Any]:
+              wall_s: float, loop: dict[str, Any] | None = None) -> dict[str, Any]:
     """summary.json of one episode: `score` is the last step's (None off the twin)."""
     return {
         "robot": meta.get("robot"),
@@ -163,6 +163,7 @@ def summarize(meta: dict[str, Any], seed: int, log: EventLog, audit: CommandAudi
         "command_digest": audit.digest,
         "recording": meta.get("recording"),
         "executor": {**executor.stats.summary(), "replan": executor.schedule.replan},
+        "loop": loop or {"clock": "sim"},  # wall clock: missed deadlines, start jitter
     }
 
 
