@@ -44,6 +44,7 @@ class StageClock:
         self.seconds = dict.fromkeys(STAGES, 0.0)
         self._inner = 0.0  # scorer time spent inside World.advance
         self._in_physics = False
+        self.physics_dt: float | None = None  # the twin's, once instrumented
 
     def wrap(self, obj: Any, method: str, stage: str, inside_physics: bool = False) -> None:
         fn = getattr(obj, method)
@@ -66,6 +67,7 @@ class StageClock:
         twin = parts.robot.twin
         if twin is not None:
             world = twin.world
+            self.physics_dt = world.physics_dt
             self._wrap_advance(world)
             self.wrap(world.task, "update", "scorer", inside_physics=True)
             self.wrap(world, "score", "scorer")
@@ -139,7 +141,8 @@ def measure(task: str, depth: bool, *, policy: str | None = None, seed: int = SE
                                    progress_desc=None, instrument=clock.instrument)
     wall = float(summary["wall_time_s"])
     return {"summary": summary, "prepare_s": prepare_s, "wall_s": wall,
-            "sim_s": float(summary["sim_time_s"]), "stages": clock.split(wall)}
+            "sim_s": float(summary["sim_time_s"]), "stages": clock.split(wall),
+            "physics_dt": clock.physics_dt}
 
 
 def run(cases: tuple[tuple[str, str, bool], ...] = CASES) -> dict[str, Any]:

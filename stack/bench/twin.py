@@ -1,11 +1,11 @@
 """`stack bench twin`: how fast the digital twin runs.
 
-- `physics_realtime_factor` per task: simulated seconds per wall second while the task's
-  scripted expert drives the arms (`twin.rollout.run_expert`: targets set every 20 ms
-  control step, physics at the task's dt, the scorer updated once per control step),
-  objects included. The first step, which plans the episode, is not timed. Median of a
-  few windows of the episode.
-- `physics_step_ms` per task: wall time of one physics step in those windows.
+- `physics_realtime_factor` per task: simulated seconds per wall second of MuJoCo's
+  physics alone over a whole episode of the task's scripted expert through `stack run`'s
+  path (for fold: the grasp, the fold and the folded cloth resting to the end), timed by
+  `stack bench episode`'s stage clock on seed 10000; the scorer is not in it.
+- `physics_step_ms` per task: wall time of one physics step over that episode;
+  `episode_sim_s` how long the episode ran.
 - `render_ms`: the three cameras at 224 x 224, RGB + depth (what a control step with depth
   needs); `render_rgb_ms` and `render_depth_ms` for one stream alone.
 - `depth_noise_ms`: one 224 x 224 view through each depth noise model.
@@ -23,25 +23,17 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 
 import twin  # noqa: E402
+from stack.bench.episode import measure  # noqa: E402
 from twin.depth_noise import DepthNoise  # noqa: E402
-from twin.rollout import run_expert  # noqa: E402
 
-CONTROL_DT = 0.02
-WINDOW_S = 2.0  # simulated seconds per timed window
-WINDOWS = 3
 RENDER_REPEATS = 15
 
 
-def _realtime_factor(task: str) -> tuple[float, float]:
-    world = twin.make_world(task, render=None, seed=0)
-    stamps: list[float] = []  # wall clock after each control step
-    steps = round(WINDOW_S / CONTROL_DT)
-    # The first step plans the episode, so the windows start after it.
-    run_expert(world, duration=(WINDOWS * steps + 1) * CONTROL_DT, control_dt=CONTROL_DT,
-               on_step=lambda _: stamps.append(time.perf_counter()))
-    factors = [WINDOW_S / (stamps[(i + 1) * steps] - stamps[i * steps]) for i in range(WINDOWS)]
-    rtf = float(np.median(factors))
-    return rtf, 1000.0 * world.physics_dt / rtf
+def _realtime_factor(task: str) -> tuple[float, float, float]:
+    m = measure(task, True, policy="scripted", record=False)
+    physics_s, sim_s = m["stages"]["physics"], m["sim_s"]
+    steps = sim_s / m["physics_dt"]
+    return sim_s / physics_s, 1000.0 * physics_s / steps, sim_s
 
 
 def _median_ms(fn, repeats: int = RENDER_REPEATS) -> float:
@@ -78,15 +70,16 @@ def _render_figures() -> dict:
 
 
 def run() -> dict:
-    rtf, step_ms, notes = {}, {}, []
+    rtf, step_ms, sim_s, notes = {}, {}, {}, []
     for task in twin.task_names():
         try:
-            rtf[task], step_ms[task] = _realtime_factor(task)
+            rtf[task], step_ms[task], sim_s[task] = _realtime_factor(task)
         except Exception as exc:  # a task under construction must not sink the others' figures
             notes.append(f"{task}: not measured ({type(exc).__name__}: {exc})")
     figures = {
         "physics_realtime_factor": {k: round(v, 2) for k, v in rtf.items()},
         "physics_step_ms": {k: round(v, 3) for k, v in step_ms.items()},
+        "episode_sim_s": sim_s,
         **_render_figures(),
         "image_size": 224,
         "cpu_threads": os.cpu_count(),
