@@ -8,7 +8,6 @@ buffers are read back together, so RGB + depth costs one draw per camera.
 
 from __future__ import annotations
 
-import contextlib
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -123,6 +122,8 @@ class CameraRenderer:
             self._gl = None
 
     def __del__(self):
-        # At interpreter shutdown the GL library may already be gone.
-        with contextlib.suppress(Exception):
+        # At interpreter shutdown the GL library (and contextlib itself) may be gone.
+        try:  # noqa: SIM105 - not contextlib.suppress: the module may be gone by then
             self.close()
+        except Exception:
+            pass
