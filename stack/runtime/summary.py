@@ -22,6 +22,7 @@ import numpy as np
 from robots.aloha.description import ARM_INDEX, AlohaDescription
 from robots.aloha.interface import Score
 from stack.executor import Executor
+from stack.runtime import process
 from stack.runtime.step import StepRecord, StepSubscriber
 
 ARM_JOINTS = list(ARM_INDEX)  # the grippers keep squeezing in a hold
@@ -164,6 +165,7 @@ def summarize(meta: dict[str, Any], seed: int, log: EventLog, audit: CommandAudi
         "recording": meta.get("recording"),
         "executor": {**executor.stats.summary(), "replan": executor.schedule.replan},
         "loop": loop or {"clock": "sim"},  # wall clock: missed deadlines, start jitter
+        "process": process.sample(),  # at the episode's end: does a long run grow?
     }
 
 

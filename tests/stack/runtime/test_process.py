@@ -1,0 +1,27 @@
+"""summary.json's `process` sample: what the process holds at an episode's end."""
+
+import sys
+import threading
+
+import pytest
+
+from stack.runtime import process
+
+linux = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+
+
+@linux
+def test_the_sample_sees_a_file_and_a_thread_more(tmp_path):
+    before = process.sample()
+    assert before["rss_mb"] > 0 and before["threads"] >= 1
+    stop = threading.Event()
+    worker = threading.Thread(target=stop.wait)
+    with open(tmp_path / "f", "w"):
+        worker.start()
+        during = process.sample()
+        stop.set()
+        worker.join()
+    # >=: other tests' threads (zenoh, rerun) may come and go in this process meanwhile
+    assert during["open_files"] >= before["open_files"] + 1
+    assert during["threads"] >= before["threads"] + 1
+    assert during["python_threads"] >= before["python_threads"] + 1
