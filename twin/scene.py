@@ -7,7 +7,8 @@ here). What this module changes, and why:
 - the table mesh (an 8-vertex slab) becomes a box of the same extent: box contacts are
   cheaper and better behaved than mesh contacts;
 - lights never cast shadows and MSAA is off (DESIGN.md section 13: 7x faster rendering);
-- physics: Newton solver, elliptic friction cones (friction grasps slip less), dt 2 ms;
+- physics: Newton solver, elliptic friction cones (friction grasps slip less), dt 2 ms by
+  default (the stack's twin runs at 4 ms: configs/robots/aloha_twin.yaml);
 - the two finger slides of each gripper stay two actuators, always driven from one value
   (the finger opening in metres; right_finger = -left_finger), see `GRIPPER_ACTUATORS`.
 

@@ -4,7 +4,10 @@ backend: twin
 control_hz: 50.0
 cameras: [cam_high, cam_left_wrist, cam_right_wrist]
 twin:
-  physics_dt: 0.002        # s; the control period (0.02 s) must be a multiple of it
+  # s; the control period (0.02 s) must be a multiple of it. 4 ms: the fold's physics
+  # 1.3x faster per episode than 2 ms with the scripted experts and the shipped fold
+  # policy unchanged within their intervals (twin/README.md, "Physics step").
+  physics_dt: 0.004
   camera:
     width: 224
     height: 224
