@@ -73,8 +73,7 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
             robot.command(out.q_command)                                         # command
             safety.executed(out)
             score = twin.score() if twin else None
-            rec = _record(step, t, obs, out, z_mod, x, verdict, asked, score, twin)  # record
-            rec.lateness_s = late
+            rec = _record(step, t, obs, out, z_mod, x, verdict, asked, score, twin, late)
             for s in subs:
                 s.on_step(rec)
             if ending.reached(verdict, score, clock.missed):
@@ -119,7 +118,7 @@ class Ending:
 
 def _record(step: int, t: float, obs: Any, out: ExecStep, z_mod: int, x: Exchange,
             verdict: SafetyVerdict, asked: list, score: Score | None,
-            twin: TwinRobot | None) -> StepRecord:
+            twin: TwinRobot | None, late: float | None) -> StepRecord:
     # The supervisor's safe_hold/resume are the record; the executor's echo is not.
     echo = [e for e in out.events if e.kind not in ("safe_hold", "resume")]
     return StepRecord(
@@ -128,5 +127,5 @@ def _record(step: int, t: float, obs: Any, out: ExecStep, z_mod: int, x: Exchang
         health=verdict.health, events=[*x.events, *verdict.events, *asked, *echo],
         ground_truth=twin.ground_truth() if twin else {},
         subgoals=score.subgoals if score else {}, policy_input=x.sent,
-        request_z_mod=x.sent_z_mod, holding=out.holding,
+        request_z_mod=x.sent_z_mod, holding=out.holding, lateness_s=late,
     )  # fmt: skip

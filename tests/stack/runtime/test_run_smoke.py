@@ -129,3 +129,26 @@ def test_a_camera_without_a_frame_at_a_request_is_no_crash():
                                wrap_robot=lambda robot, seed: DropsOnce(robot))
     assert summary["steps"] == 20 and summary["limit_violations"] == 0
     assert not [e for e in summary["safety_events"] if e["kind"] in ("watchdog", "safe_hold")]
+
+
+def test_the_wall_clock_loop_records_its_lateness(tmp_path):
+    """--realtime: summary.json's loop section and /loop/lateness_ms in the recording; on
+    simulated time neither lateness nor deadlines exist."""
+    from stack.recorder import entities as E
+    from stack.recorder.readback import Recording
+
+    for realtime in (True, False):
+        out = tmp_path / f"runs_{realtime}"
+        argv = ["run", "--robot", "aloha_twin", "--task", "pick_vegetables", "--policy",
+                "scripted", "--out", str(out), "--set", "task.episode_s=0.4",
+                *(["--realtime"] if realtime else [])]
+        assert main(argv) == 0
+        (episode,) = list(out.iterdir())
+        loop = json.loads((episode / "summary.json").read_text())["loop"]
+        paths = Recording(episode / "episode.rrd").entity_paths()
+        if realtime:
+            assert loop["clock"] == "wall" and loop["steps"] == 20 and loop["period_ms"] == 20
+            assert loop["missed_deadlines"] >= 0 and loop["jitter_ms_max"] >= 0
+            assert E.LOOP_LATENESS in paths
+        else:
+            assert loop == {"clock": "sim"} and E.LOOP_LATENESS not in paths
