@@ -97,6 +97,26 @@ def _percentiles(ms: list[float]) -> tuple[float, float]:
     return float(np.percentile(a, 50)), float(np.percentile(a, 99))
 
 
+def _time_trips(trips: dict, expected: np.ndarray, blocks: int, block: int,
+                warmup: int) -> dict[str, list[float]]:
+    """Round-trip times (ms) of each protocol, interleaved in blocks so that both see the
+    same machine; each warmed up and checked to give the chunk back unchanged."""
+    times: dict[str, list[float]] = {name: [] for name in trips}
+    for name, trip in trips.items():
+        got = None
+        for _ in range(warmup):
+            got = trip()
+        if got is None or not np.array_equal(got, expected):
+            raise RuntimeError(f"{name} round trip changed the chunk")
+    for _ in range(blocks):
+        for name, trip in trips.items():
+            for _ in range(block):
+                t0 = time.perf_counter()
+                trip()
+                times[name].append((time.perf_counter() - t0) * 1e3)
+    return times
+
+
 def run(blocks: int = BLOCKS, block: int = BLOCK, warmup: int = WARMUP) -> dict:
     """`stack bench transport --json`: p50/p99 of both protocols (ms), measured here."""
     from stack.transport.client import connect_policy
@@ -118,7 +138,6 @@ def run(blocks: int = BLOCKS, block: int = BLOCK, warmup: int = WARMUP) -> dict:
         ws = WebsocketPolicyClient("127.0.0.1", ws_port)
         obs = full_observation()
         expected = EchoPolicy().infer(obs)["actions"]
-        got = None
 
         def zenoh_trip() -> np.ndarray:
             return remote.infer(obs, z_mod=1, seed=0)["actions"]
@@ -126,19 +145,8 @@ def run(blocks: int = BLOCKS, block: int = BLOCK, warmup: int = WARMUP) -> dict:
         def ws_trip() -> np.ndarray:
             return ws.infer(obs)["actions"]
 
-        times: dict[str, list[float]] = {"zenoh": [], "websocket": []}
-        trips = {"zenoh": zenoh_trip, "websocket": ws_trip}
-        for name, trip in trips.items():
-            for _ in range(warmup):
-                got = trip()
-            if got is None or not np.array_equal(got, expected):
-                raise RuntimeError(f"{name} round trip changed the chunk")
-        for _ in range(blocks):
-            for name, trip in trips.items():
-                for _ in range(block):
-                    t0 = time.perf_counter()
-                    trip()
-                    times[name].append((time.perf_counter() - t0) * 1e3)
+        times = _time_trips({"zenoh": zenoh_trip, "websocket": ws_trip}, expected, blocks,
+                            block, warmup)
         remote.close()
         ws.close()
     finally:

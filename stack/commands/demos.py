@@ -103,27 +103,7 @@ def demos_command(args: argparse.Namespace) -> int:
     )
     ctx = assemble.prepare(**kwargs)
     root = Path(args.out)
-    info = DatasetInfo(
-        FORMAT,
-        VERSION,
-        ctx.task_name,
-        ctx.cfg.task.prompt,
-        list(ctx.cfg.robot.cameras),
-        args.image_size,
-        ctx.cfg.robot.control_hz,
-        args.depth_noise,
-        args.robot,
-        args.stride,
-        args.perturb,
-        _scene_digest(ctx),
-    )
-    if (root / "dataset.json").exists():
-        old = DatasetInfo.read(root)
-        if old != info:
-            raise UserError(
-                f"{root} holds a different dataset ({_differences(old, info)}): "
-                "pick another --out"
-            )
+    info = _dataset_info(ctx, args)
     check_writable(root)  # only now: a command refused above leaves no folder behind
     info.write(root)
 
@@ -153,3 +133,30 @@ def demos_command(args: argparse.Namespace) -> int:
     )
     sys.stdout.flush()
     return 0
+
+
+def _dataset_info(ctx: assemble.RunContext, args: argparse.Namespace) -> DatasetInfo:
+    """What the dataset at --out is; one already there must be the same to grow."""
+    root = Path(args.out)
+    info = DatasetInfo(
+        FORMAT,
+        VERSION,
+        ctx.task_name,
+        ctx.cfg.task.prompt,
+        list(ctx.cfg.robot.cameras),
+        args.image_size,
+        ctx.cfg.robot.control_hz,
+        args.depth_noise,
+        args.robot,
+        args.stride,
+        args.perturb,
+        _scene_digest(ctx),
+    )
+    if (root / "dataset.json").exists():
+        old = DatasetInfo.read(root)
+        if old != info:
+            raise UserError(
+                f"{root} holds a different dataset ({_differences(old, info)}): "
+                "pick another --out"
+            )
+    return info

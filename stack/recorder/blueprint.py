@@ -27,60 +27,68 @@ def build(
     names = list(joint_names or default_joint_names())
     return rrb.Blueprint(
         rrb.Vertical(
-            _camera_row(cameras),
-            rrb.Horizontal(
-                _joint_tabs(names),
-                rrb.Spatial3DView(
-                    name="3D: robot, twin truth, chunk paths",
-                    origin=E.WORLD,
-                    contents=[f"{E.WORLD}/**", f"{E.TWIN}/**"],
-                ),
-                rrb.Vertical(
-                    rrb.TimeSeriesView(
-                        name="sensor health (score) and z_mod",
-                        origin=E.HEALTH,
-                        contents=[f"{E.HEALTH}/**"],
-                        axis_y=rrb.ScalarAxis(range=(-0.05, 1.05), zoom_lock=True),
-                    ),
-                    rrb.StateTimelineView(
-                        name="sensor states and subgoals",
-                        origin="/",
-                        contents=[f"{E.HEALTH}/**", f"{E.SUBGOALS}/**"],
-                    ),
-                ),
-                column_shares=[5, 3, 3],
-            ),
-            rrb.Horizontal(
-                rrb.Tabs(
-                    rrb.TensorView(name="routing: experts [layer x expert]",
-                                   origin=E.ROUTING_EXPERTS),
-                    rrb.TensorView(name="routing: tokens [layer x token]",
-                                   origin=E.ROUTING_TOKENS),
-                    rrb.TensorView(name="chunk [step x joint]", origin=E.CHUNK, contents=[E.CHUNK]),
-                ),
-                rrb.Vertical(
-                    rrb.TimeSeriesView(name="chunk latency (ms)", origin=E.CHUNK_LATENCY),
-                    rrb.TimeSeriesView(
-                        name="tokens to modality experts (share)",
-                        origin=E.ROUTING_MODALITY_SHARE,
-                        axis_y=rrb.ScalarAxis(range=(-0.05, 1.05), zoom_lock=True),
-                    ),
-                ),
-                rrb.TextLogView(name="safety events", origin=E.SAFETY_EVENTS),
-                rrb.Tabs(
-                    rrb.TextDocumentView(name="episode", origin=E.META_CONFIG),
-                    rrb.TextDocumentView(name="summary", origin=E.META_SUMMARY),
-                    *[rrb.Spatial2DView(name=f"policy input {c}", origin=E.policy_input_rgb(c))
-                      for c in cameras],
-                ),
-                column_shares=[3, 3, 4, 3],
-            ),
-            row_shares=[3, 5, 3],
+            _camera_row(cameras), _state_row(names), _policy_row(cameras), row_shares=[3, 5, 3]
         ),
         rrb.TimePanel(timeline=E.SIM_TIME, state="collapsed", play_state="following"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.BlueprintPanel(state="collapsed"),
         collapse_panels=False,
+    )
+
+
+def _state_row(names: list[str]) -> rrb.Horizontal:
+    """Joints at every stage, the 3D robot with the twin's truth, sensor health."""
+    return rrb.Horizontal(
+        _joint_tabs(names),
+        rrb.Spatial3DView(
+            name="3D: robot, twin truth, chunk paths",
+            origin=E.WORLD,
+            contents=[f"{E.WORLD}/**", f"{E.TWIN}/**"],
+        ),
+        rrb.Vertical(
+            rrb.TimeSeriesView(
+                name="sensor health (score) and z_mod",
+                origin=E.HEALTH,
+                contents=[f"{E.HEALTH}/**"],
+                axis_y=rrb.ScalarAxis(range=(-0.05, 1.05), zoom_lock=True),
+            ),
+            rrb.StateTimelineView(
+                name="sensor states and subgoals",
+                origin="/",
+                contents=[f"{E.HEALTH}/**", f"{E.SUBGOALS}/**"],
+            ),
+        ),
+        column_shares=[5, 3, 3],
+    )
+
+
+def _policy_row(cameras: Sequence[str]) -> rrb.Horizontal:
+    """Chunks and routing, latencies (the policy's, and the loop's on the wall clock),
+    safety events, the episode's config and summary, what the policy saw."""
+    return rrb.Horizontal(
+        rrb.Tabs(
+            rrb.TensorView(name="routing: experts [layer x expert]", origin=E.ROUTING_EXPERTS),
+            rrb.TensorView(name="routing: tokens [layer x token]", origin=E.ROUTING_TOKENS),
+            rrb.TensorView(name="chunk [step x joint]", origin=E.CHUNK, contents=[E.CHUNK]),
+        ),
+        rrb.Vertical(
+            rrb.TimeSeriesView(name="chunk latency (ms)", origin=E.CHUNK_LATENCY),
+            rrb.TimeSeriesView(
+                name="tokens to modality experts (share)",
+                origin=E.ROUTING_MODALITY_SHARE,
+                axis_y=rrb.ScalarAxis(range=(-0.05, 1.05), zoom_lock=True),
+            ),
+            rrb.TimeSeriesView(name="control step lateness (ms, wall clock)",
+                               origin=E.LOOP_LATENESS),
+        ),
+        rrb.TextLogView(name="safety events", origin=E.SAFETY_EVENTS),
+        rrb.Tabs(
+            rrb.TextDocumentView(name="episode", origin=E.META_CONFIG),
+            rrb.TextDocumentView(name="summary", origin=E.META_SUMMARY),
+            *[rrb.Spatial2DView(name=f"policy input {c}", origin=E.policy_input_rgb(c))
+              for c in cameras],
+        ),
+        column_shares=[3, 3, 4, 3],
     )
 
 
