@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from robots.aloha.description import CAMERAS, JOINT_NAMES
 from stack.errors import UserError
 
-JOINTS = JOINT_NAMES
 GRAMMAR = ("rgb|depth:CAM:FAULT[=VALUE]@START[-END], policy:FAULT[=VALUE]@..., link:drop@..., "
            "joints:JOINT:spike=RAD@...")
 
@@ -162,10 +161,10 @@ def parse_fault(spec: str, cameras: Sequence[str] = CAMERAS) -> Fault:
 
 
 def _joint(spec: str, target: str) -> str:
-    if target == "*" or target in JOINTS:
+    if target == "*" or target in JOINT_NAMES:
         return target
-    if target.isascii() and target.isdigit() and int(target) < len(JOINTS):
-        return JOINTS[int(target)]
+    if target.isascii() and target.isdigit() and int(target) < len(JOINT_NAMES):
+        return JOINT_NAMES[int(target)]
     raise _bad(spec, f"unknown joint '{target}' (0..13, a name such as left_elbow, or *)")
 
 

@@ -21,8 +21,9 @@ from typing import Any
 
 import numpy as np
 
+from robots.aloha.description import JOINT_NAMES
 from robots.aloha.interface import LinkHealth, Observation, TwinRobot
-from stack.faults.grammar import JOINTS, Fault
+from stack.faults.grammar import Fault
 
 
 class FaultyPolicy:
@@ -144,7 +145,7 @@ class FaultyRobot:
                 self._spent.add(i)
             if qpos is None:
                 qpos = np.array(obs.qpos, dtype=np.float64, copy=True)
-            idx = slice(None) if f.target == "*" else JOINTS.index(f.target)
+            idx = slice(None) if f.target == "*" else JOINT_NAMES.index(f.target)
             qpos[idx] += float(f.value)
         if qpos is None:
             return obs

@@ -13,7 +13,6 @@ import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from robots.aloha.description import AlohaDescription
 from robots.aloha.interface import Robot, Score, TwinRobot
 from stack.executor import ExecStep, Executor
 from stack.runtime.channel import Exchange, PolicyChannel
@@ -34,7 +33,6 @@ class EpisodeParts:
     policy: PolicyFace
     executor: Executor
     safety: LoopSafety
-    description: AlohaDescription
     prompt: str
     control_dt: float
     max_steps: int
@@ -49,7 +47,7 @@ class EpisodeParts:
 
 def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
     robot, ex, safety, twin = parts.robot, parts.executor, parts.safety, parts.robot.twin
-    audit, log = CommandAudit.of(parts.description, parts.control_dt), EventLog()
+    audit, log = CommandAudit.of(robot.description, parts.control_dt), EventLog()
     subs = [log, audit, *parts.subscribers]
     for s in subs:
         s.start(parts.meta)

@@ -187,7 +187,6 @@ def _parts(ctx: RunContext, robot: Robot, policy: PolicyFace, seed: int) -> Epis
         policy=policy,
         executor=executor,
         safety=LoopSafety.build(cfg.safety, policy, desc, cfg.robot, ctx.depth),
-        description=desc,
         prompt=cfg.task.prompt,
         control_dt=dt,
         max_steps=cfg.max_steps,
