@@ -75,40 +75,60 @@ class CameraRenderer:
         self.near = float(model.vis.map.znear * extent)
         self.far = float(model.vis.map.zfar * extent)
 
-    def _draw(self, data: mujoco.MjData, first: bool) -> None:
-        if first:
-            mujoco.mjv_updateScene(
-                self.model,
-                data,
-                self._opt,
-                self._pert,
-                self._cam,
-                mujoco.mjtCatBit.mjCAT_ALL,
-                self._scene,
-            )
-        else:
-            mujoco.mjv_updateCamera(self.model, data, self._cam, self._scene)
-        mujoco.mjr_render(self._viewport, self._scene, self._con)
-
     def render(self, data: mujoco.MjData) -> dict[str, tuple[np.ndarray | None, np.ndarray | None]]:
         """Clean frames: rgb uint8[H,W,3] and depth float32[H,W] in metres (z along the optical
         axis; the far plane, 5 m, where nothing is hit). Disabled streams are None."""
+        return {
+            cam: self._view(data, i, first=(i == 0)) for i, cam in enumerate(self.config.cameras)
+        }
+
+    def render_camera(
+        self, data: mujoco.MjData, cam: str
+    ) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """One camera's clean frames, the same pixels as `render` gives for it."""
+        try:
+            i = self.config.cameras.index(cam)
+        except ValueError:
+            raise ValueError(
+                f"camera {cam!r} is not rendered: this renderer has "
+                f"{', '.join(self.config.cameras)}"
+            ) from None
+        if i > 0:  # the scene as `render` builds it (from the first view), then this camera
+            self._cam.fixedcamid = self._cam_ids[0]
+            self._scene_from(data)
+        return self._view(data, i, first=i == 0)
+
+    def _view(
+        self, data: mujoco.MjData, i: int, first: bool
+    ) -> tuple[np.ndarray | None, np.ndarray | None]:
         self._gl.make_current()
         want_rgb, want_depth = self.config.rgb, self.config.depth
-        out = {}
-        for i, (cam, cid) in enumerate(zip(self.config.cameras, self._cam_ids, strict=True)):
-            self._cam.fixedcamid = cid
-            self._draw(data, first=(i == 0))
-            mujoco.mjr_readPixels(
-                self._rgb if want_rgb else None,
-                self._zbuf if want_depth else None,
-                self._viewport,
-                self._con,
-            )
-            rgb = np.flipud(self._rgb).copy() if want_rgb else None
-            depth = self._linear_depth(np.flipud(self._zbuf)) if want_depth else None
-            out[cam] = (rgb, depth)
-        return out
+        self._cam.fixedcamid = self._cam_ids[i]
+        if first:
+            self._scene_from(data)
+        else:
+            mujoco.mjv_updateCamera(self.model, data, self._cam, self._scene)
+        mujoco.mjr_render(self._viewport, self._scene, self._con)
+        mujoco.mjr_readPixels(
+            self._rgb if want_rgb else None,
+            self._zbuf if want_depth else None,
+            self._viewport,
+            self._con,
+        )
+        rgb = np.flipud(self._rgb).copy() if want_rgb else None
+        depth = self._linear_depth(np.flipud(self._zbuf)) if want_depth else None
+        return rgb, depth
+
+    def _scene_from(self, data: mujoco.MjData) -> None:
+        mujoco.mjv_updateScene(
+            self.model,
+            data,
+            self._opt,
+            self._pert,
+            self._cam,
+            mujoco.mjtCatBit.mjCAT_ALL,
+            self._scene,
+        )
 
     def _linear_depth(self, z: np.ndarray) -> np.ndarray:
         # OpenGL's non-linear [0, 1] depth buffer -> metres along the optical axis.

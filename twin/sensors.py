@@ -6,19 +6,30 @@ A camera captures when a tick of its clock (k / rate_hz, sim time) has passed si
 capture; between captures `read` returns the last frames with their old stamps, so a reader
 sees frame age exactly as from real hardware. The stamp is the sim time whose state the frame
 shows. Frames are read-only arrays.
+
+Pixels are the twin's dearest part (a software renderer draws every view; the size of the
+view costs little). `read(lazy=True)` keeps the clock and the stamps but makes a frame's
+pixels only when a reader asks for them: a capture keeps a copy of the state it shows
+(`mj_copyData`, ~0.05 ms), and each camera is drawn, and its depth noised, on first use, to
+the same pixels an eager read gives. Only the newest capture can still be drawn: a reader
+asks in the step that read the frame. Camera faults need the pixels, so with any fault
+installed reads are eager.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Protocol
 
+import mujoco
 import numpy as np
 
 from .depth_noise import DepthNoise
 
 Reading = tuple[np.ndarray | None, float, np.ndarray | None, float]  # rgb, stamp, depth, stamp
+Pixels = Callable[[], np.ndarray]  # makes one frame's pixels on first call (a lazy read)
+LazyReading = tuple[Pixels | None, float, Pixels | None, float]
 
 
 class CameraFault(Protocol):
@@ -62,6 +73,8 @@ class CameraSensors:
                 )
             self.noise = {c: noise.get(c, DepthNoise()) for c in self.cameras}
         self.faults: list[CameraFault] = []
+        # The state a capture shows: one copy, reused (only the newest capture is drawn).
+        self.state = mujoco.MjData(world.model)
         self.reset()
 
     def reset(self, seed: int | None = None) -> None:
@@ -70,7 +83,8 @@ class CameraSensors:
             self.seed = int(seed)
         self._tick = -1
         nan = float("nan")
-        self._last: dict[str, Reading] = dict.fromkeys(self.cameras, (None, nan, None, nan))
+        self._empty: dict[str, Reading] = dict.fromkeys(self.cameras, (None, nan, None, nan))
+        self._newest: Capture | None = None
 
     def add_fault(self, fault: CameraFault) -> None:
         if not callable(getattr(fault, "apply", None)):
@@ -81,30 +95,73 @@ class CameraSensors:
         self.faults.clear()
 
     def _capture(self, tick: int) -> None:
-        stamp = self.world.time
-        frames = self.world.render()
-        for i, cam in enumerate(self.cameras):
-            rgb, depth = frames[cam]
-            if depth is not None:
-                # One generator per (seed, camera, tick): the same noise however often read.
-                rng = np.random.default_rng([self.seed, i, tick])
-                depth = self.noise[cam].apply(depth, rng, rgb)
-            self._last[cam] = (_frozen(rgb), stamp, _frozen(depth), stamp)
+        self._newest = Capture(self, tick, self.world.time)
 
-    def read(self, t: float | None = None) -> dict[str, Reading]:
-        """{cam: (rgb|None, rgb_stamp, depth|None, depth_stamp)} at robot time t (default:
-        the world's time), faults applied in the order they were added."""
-        t = self.world.time if t is None else float(t)
+    def _frames(self, cam: str, i: int, capture: Capture) -> tuple[np.ndarray | None, ...]:
+        """Draw one camera of a capture and noise its depth (the capture caches it)."""
+        if capture is not self._newest:
+            raise RuntimeError(
+                f"{cam}: the pixels of the capture at t = {capture.stamp:.3f} s were asked for "
+                "after the next capture: read a frame's pixels in the step that read it"
+            )
+        rgb, depth = self.world.renderer().render_camera(capture.state, cam)
+        if depth is not None:
+            # One generator per (seed, camera, tick): the same noise however often read.
+            rng = np.random.default_rng([self.seed, i, capture.tick])
+            depth = self.noise[cam].apply(depth, rng, rgb)
+        return _frozen(rgb), _frozen(depth)
+
+    def _advance_clock(self, t: float) -> None:
         tick = math.floor(t * self.rate_hz + 1e-9)
         if tick < self._tick:  # the world was reset under us: start the clock again
             self.reset()
         if tick > self._tick:
             self._capture(tick)
             self._tick = tick
+
+    def read(self, t: float | None = None, lazy: bool = False) -> dict[str, Reading]:
+        """{cam: (rgb|None, rgb_stamp, depth|None, depth_stamp)} at robot time t (default:
+        the world's time), faults applied in the order they were added. `lazy=True` (and
+        no fault installed): each frame is a `Pixels` callable instead (see the module)."""
+        t = self.world.time if t is None else float(t)
+        self._advance_clock(t)
+        cap = self._newest
+        if lazy and not self.faults:
+            return {cam: cap.lazy(cam) for cam in self.cameras} if cap else dict(self._empty)
         out = {}
-        for cam, (rgb, rgb_stamp, depth, depth_stamp) in self._last.items():
+        for cam in self.cameras:
+            rgb, rgb_stamp, depth, depth_stamp = cap.eager(cam) if cap else self._empty[cam]
             for fault in self.faults:
                 rgb, rgb_stamp = fault.apply(cam, "rgb", rgb, rgb_stamp, t)
                 depth, depth_stamp = fault.apply(cam, "depth", depth, depth_stamp, t)
             out[cam] = (rgb, rgb_stamp, depth, depth_stamp)
         return out
+
+
+class Capture:
+    """One tick of the camera clock: its stamp, a copy of the state it shows, and each
+    camera's frames once drawn."""
+
+    def __init__(self, sensors: CameraSensors, tick: int, stamp: float) -> None:
+        self.sensors, self.tick, self.stamp = sensors, tick, stamp
+        world = sensors.world
+        self.state = sensors.state
+        mujoco.mj_copyData(self.state, world.model, world.data)
+        self._drawn: dict[str, tuple[np.ndarray | None, ...]] = {}
+        cfg = world.renderer().config
+        self._rgb, self._depth = cfg.rgb, cfg.depth
+
+    def frames(self, cam: str) -> tuple[np.ndarray | None, ...]:
+        if cam not in self._drawn:
+            i = self.sensors.cameras.index(cam)
+            self._drawn[cam] = self.sensors._frames(cam, i, self)
+        return self._drawn[cam]
+
+    def eager(self, cam: str) -> Reading:
+        rgb, depth = self.frames(cam)
+        return rgb, self.stamp, depth, self.stamp
+
+    def lazy(self, cam: str) -> LazyReading:
+        rgb = (lambda: self.frames(cam)[0]) if self._rgb else None
+        depth = (lambda: self.frames(cam)[1]) if self._depth else None
+        return rgb, self.stamp, depth, self.stamp

@@ -7,6 +7,7 @@ own mapping from that normalized value to its hardware unit.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -16,14 +17,76 @@ if TYPE_CHECKING:  # for the faces' types only: the description loads the URDF s
     from robots.aloha.description import AlohaDescription
 
 
-@dataclass
-class CameraFrame:
-    """One camera's newest frames as read. `None` means no frame arrived (dropout)."""
+Pixels = Callable[[], np.ndarray]  # a frame whose pixels are made on first use (the twin)
+FrameSource = np.ndarray | Pixels | None
 
-    rgb: np.ndarray | None  # uint8 H x W x 3
-    rgb_stamp: float  # capture time of `rgb`, robot clock (s); NaN when rgb is None
-    depth: np.ndarray | None = None  # float32 H x W, metres; 0 or NaN = no reading
-    depth_stamp: float = float("nan")
+
+class CameraFrame:
+    """One camera's newest frames as read. `None` means no frame arrived (dropout).
+
+    A backend may hand a frame's pixels as a `Pixels` callable (the twin draws only what
+    is used): `rgb`/`depth` make them on first access and keep them; `arrived(stream)`
+    says whether a frame came without making it; `source(stream)` gives either form, for
+    a reader that decides itself whether it needs the pixels (the monitors)."""
+
+    __slots__ = ("_rgb", "rgb_stamp", "_depth", "depth_stamp")
+
+    def __init__(
+        self,
+        rgb: FrameSource,
+        rgb_stamp: float,
+        depth: FrameSource = None,
+        depth_stamp: float = float("nan"),
+    ) -> None:
+        self._rgb, self.rgb_stamp = rgb, rgb_stamp  # rgb: uint8 H x W x 3
+        self._depth, self.depth_stamp = depth, depth_stamp  # float32 H x W m; 0/NaN = none
+
+    @property
+    def rgb(self) -> np.ndarray | None:
+        if callable(self._rgb):
+            self._rgb = self._rgb()
+        return self._rgb
+
+    @rgb.setter
+    def rgb(self, frame: FrameSource) -> None:
+        self._rgb = frame
+
+    @property
+    def depth(self) -> np.ndarray | None:
+        if callable(self._depth):
+            self._depth = self._depth()
+        return self._depth
+
+    @depth.setter
+    def depth(self, frame: FrameSource) -> None:
+        self._depth = frame
+
+    def arrived(self, stream: str) -> bool:
+        return self.source(stream) is not None
+
+    def source(self, stream: str) -> FrameSource:
+        if stream not in ("rgb", "depth"):
+            raise ValueError(f"camera stream {stream!r}: use rgb or depth")
+        return self._rgb if stream == "rgb" else self._depth
+
+    def replace(self, **changes: Any) -> CameraFrame:
+        """A copy with some fields changed (rgb, rgb_stamp, depth, depth_stamp)."""
+        kw = {
+            "rgb": self._rgb,
+            "rgb_stamp": self.rgb_stamp,
+            "depth": self._depth,
+            "depth_stamp": self.depth_stamp,
+        } | changes
+        return CameraFrame(**kw)
+
+    def __repr__(self) -> str:
+        def what(f: FrameSource) -> str:
+            return "None" if f is None else "pixels" if callable(f) else f"{f.shape}"
+
+        return (
+            f"CameraFrame(rgb={what(self._rgb)} @ {self.rgb_stamp}, "
+            f"depth={what(self._depth)} @ {self.depth_stamp})"
+        )
 
 
 @dataclass
@@ -33,12 +96,26 @@ class Observation:
     qvel: np.ndarray  # float64[14]
     cams: dict[str, CameraFrame] = field(default_factory=dict)
 
-    def policy_input(self, prompt: str, with_depth: bool = True) -> dict:
-        """The observation dict a policy takes (DESIGN.md section 4)."""
-        images = {c: f.rgb for c, f in self.cams.items() if f.rgb is not None}
-        depth = (
-            {c: f.depth for c, f in self.cams.items() if f.depth is not None} if with_depth else {}
+    def policy_input(
+        self,
+        prompt: str,
+        with_depth: bool = True,
+        cameras: Sequence[str] | None = None,
+        depth_cams: Sequence[str] | None = None,
+    ) -> dict:
+        """The observation dict a policy takes (DESIGN.md section 4): the frames of
+        `cameras` (default all) and, with depth, the depth of `depth_cams` (default the
+        same); only these frames' pixels are made."""
+        rgb_from = (
+            self.cams if cameras is None else {c: self.cams[c] for c in cameras if c in self.cams}
         )
+        d_from = (
+            rgb_from
+            if depth_cams is None
+            else {c: self.cams[c] for c in depth_cams if c in self.cams}
+        )
+        images = {c: f.rgb for c, f in rgb_from.items() if f.arrived("rgb")}
+        depth = {c: f.depth for c, f in d_from.items() if f.arrived("depth")} if with_depth else {}
         return {
             "images": images,
             "depth": depth,

@@ -124,7 +124,7 @@ class TwinBackend:
         gi = list(GRIPPER_INDEX)
         qpos[gi] = np.clip(qpos[gi], 0.0, 1.0)  # contact can push a finger a hair past its stop
         qvel = d.velocity_from_native(w.qvel14(), BACKEND)
-        frames = self.sensors.read(w.time)
+        frames = self.sensors.read(w.time, lazy=True)  # pixels made when a reader asks
         cams = {}
         for cam in self.cameras:
             rgb, rgb_t, depth, depth_t = frames.get(cam, (None, math.nan, None, math.nan))

@@ -88,3 +88,45 @@ def test_noise_per_camera(world):
     assert not np.array_equal(r["cam_left_wrist"][2], clean["cam_left_wrist"][1])
     with pytest.raises(ValueError, match="unknown camera"):
         CameraSensors(world, noise={"cam_low": DepthNoise("camera")})
+
+
+def test_a_lazy_read_makes_only_the_frames_asked_for_and_the_same_pixels(world):
+    world.reset(2)
+    world.advance(0.2)
+    eager = CameraSensors(world, noise=DepthNoise("camera"), seed=5).read()
+    lazy_sensors = CameraSensors(world, noise=DepthNoise("camera"), seed=5)
+    drawn = []
+    renderer = world.renderer()
+    draw = renderer.render_camera
+    renderer.render_camera = lambda data, cam: drawn.append(cam) or draw(data, cam)
+    try:
+        lazy = lazy_sensors.read(lazy=True)
+        assert drawn == []  # stamps only, no pixels yet
+        rgb, rgb_stamp, depth, depth_stamp = lazy["cam_left_wrist"]
+        assert callable(rgb) and callable(depth) and rgb_stamp == depth_stamp == world.time
+        assert np.array_equal(depth(), eager["cam_left_wrist"][2])  # noise: same seed, tick
+        assert np.array_equal(rgb(), eager["cam_left_wrist"][0])
+        assert drawn == ["cam_left_wrist"]  # one draw gives both streams, kept
+        world.advance(0.02)  # same tick of the 30 Hz clock: the capture's copy of the state
+        again = lazy_sensors.read(lazy=True)["cam_high"]
+        assert np.array_equal(again[0](), eager["cam_high"][0])
+    finally:
+        renderer.render_camera = draw
+
+
+def test_only_the_newest_capture_can_still_be_drawn(world):
+    world.reset(2)
+    s = CameraSensors(world)
+    old = s.read(lazy=True)["cam_high"][0]
+    world.advance(0.04)  # the next tick: a new capture replaces the copy of the state
+    s.read(lazy=True)
+    with pytest.raises(RuntimeError, match="in the step that read it"):
+        old()
+
+
+def test_with_a_fault_installed_a_lazy_read_is_eager(world):
+    world.reset(2)
+    s = CameraSensors(world)
+    s.add_fault(Log())
+    rgb, _, depth, _ = s.read(lazy=True)["cam_high"]
+    assert isinstance(rgb, np.ndarray) and isinstance(depth, np.ndarray)
