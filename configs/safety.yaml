@@ -13,6 +13,8 @@ rgb:
   frozen_motion: 0.05          # ... while the joints moving this camera moved 0.05 rad
   frozen_without_motion_s: null  # set (e.g. 1.0) for cameras with sensor noise
   frozen_diff: 0.02            # grey levels (mean |diff| on a 56x56 thumbnail)
+  check_hz: 10.0               # content checks (blank, frozen, ...) on new frames at most
+                               # this often; stamps every step. null: every frame
   blank_sharpness: 0.5         # Laplacian variance of the thumbnail: below = blank image
 
 depth:
@@ -26,6 +28,7 @@ depth:
   frozen_motion: 0.05
   frozen_without_motion_s: null
   frozen_diff: 1.0e-5          # metres
+  check_hz: 10.0               # holes, range, noise, frozen at most this often; null: all
   min_range_m: 0.05
   max_range_m: 4.0
   valid:                       # share of valid pixels (finite, > 0, in range): [ok, failed]

@@ -13,19 +13,24 @@ capture stamp, the robot clock, and the joints that move this camera.
   depth validity (share of valid pixels, range, Inf, noise).
 
 Per-frame measures run once per new frame (a 30 Hz camera read at 50 Hz repeats its
-frame); the time-based checks run every step.
+frame), or on new frames at most `check_hz` often; the time-based checks run every step.
+A frame may come as a zero-argument callable that makes its pixels (the twin draws only
+what is read): it is called only when the frame is checked.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 
 from safety import frames
 from safety.config import DepthConfig, RgbConfig, StreamConfig
 from safety.health import FUTURE_TOLERANCE_S, OK, HealthState, check, failed, worst
+
+Frame = np.ndarray | Callable[[], np.ndarray] | None  # None: no frame arrived
 
 
 class StreamMonitor:
@@ -35,6 +40,7 @@ class StreamMonitor:
         self.name = name
         self.cfg = cfg
         self._newest = math.nan  # stamp of the newest frame seen
+        self._checked = math.nan  # stamp of the newest frame whose content was checked
         self._drops: deque[bool] = deque(maxlen=cfg.dropout_window)
         self._thumb: np.ndarray | None = None
         self._q_prev: np.ndarray | None = None
@@ -52,8 +58,11 @@ class StreamMonitor:
 
     # -- every step -----------------------------------------------------------------
     def update(
-        self, t: float, frame: np.ndarray | None, stamp: float, q: np.ndarray | None = None
+        self, t: float, frame: Frame, stamp: float, q: np.ndarray | None = None,
+        check_now: bool = False,
     ) -> HealthState:
+        """`check_now`: check the newest frame's content in this step whatever `check_hz`
+        says (the policy is about to be given it)."""
         self._drops.append(frame is None)
         if frame is not None:
             if not math.isfinite(stamp):
@@ -61,16 +70,18 @@ class StreamMonitor:
             elif stamp > t + FUTURE_TOLERANCE_S:  # a broken clock: trusting it would make
                 # every later, honest frame look old and stop all checks of this stream
                 self._frame = failed("invalid", f"frame stamped {stamp - t:.3f} s in the future")
-            elif not stamp <= self._newest:  # the first frame, or a newer one
-                self._on_new_frame(frame, stamp, q)
+            elif not stamp < self._newest:  # the newest frame (new, or read again)
+                self._newest = stamp
+                if stamp != self._checked and (check_now or self._check_due(stamp)):
+                    self._on_checked_frame(frame, stamp, q)
             # An older stamp than one already seen is a late frame: it changes nothing.
         if self._q_ref is not None and q is not None:
             self._moved = max(self._moved, float(np.max(np.abs(q - self._q_ref))))
         return worst(self._staleness(t), self._dropouts(), self._frozen(), self._frame)
 
-    def _on_new_frame(self, frame: np.ndarray, stamp: float, q: np.ndarray | None) -> None:
-        prev_stamp, self._newest = self._newest, stamp
-        self._frame, thumb = self._grade_frame(frame)
+    def _on_checked_frame(self, frame: Frame, stamp: float, q: np.ndarray | None) -> None:
+        prev_stamp, self._checked = self._checked, stamp
+        self._frame, thumb = self._grade_frame(frame() if callable(frame) else frame)
         same = (
             thumb is not None
             and self._thumb is not None
@@ -85,6 +96,13 @@ class StreamMonitor:
             self._moved = 0.0
         self._thumb = thumb
         self._q_prev = None if q is None else np.array(q, dtype=np.float64)
+
+    def _check_due(self, stamp: float) -> bool:
+        hz = self.cfg.check_hz
+        if hz is None or math.isnan(self._checked):
+            return True
+        # Half a camera period of slack: a 30 Hz camera checked at 10 Hz, every 3rd frame.
+        return stamp - self._checked >= 1.0 / hz - 0.5 * self.cfg.period_s
 
     def _staleness(self, t: float) -> HealthState:
         if math.isnan(self._newest):
@@ -101,7 +119,7 @@ class StreamMonitor:
     def _frozen(self) -> HealthState:
         if math.isnan(self._same_since):
             return OK
-        still_for = self._newest - self._same_since
+        still_for = self._checked - self._same_since  # known unchanged up to the last check
         moved = self._moved >= self.cfg.frozen_motion
         if still_for >= self.cfg.frozen_s and moved:
             return failed("frozen", f"image unchanged for {still_for:.2f} s while the joints "

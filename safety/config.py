@@ -39,10 +39,16 @@ class StreamConfig:
     # sensor noise (a real camera never repeats an image bit for bit); off by default
     # because a noise-free rendered camera does, whenever the scene is still.
     frozen_without_motion_s: float | None = None
+    # The checks of a frame's content (blank, malformed, holes, range, noise, frozen) run
+    # on new frames at most this often; staleness and dropouts, from the stamps, every
+    # step. None: every new frame. A twin makes pixels only for frames someone reads.
+    check_hz: float | None = 10.0
 
     def __post_init__(self) -> None:
         _positive("stream", period_s=self.period_s, degraded_periods=self.degraded_periods,
                   frozen_s=self.frozen_s, frozen_motion=self.frozen_motion)
+        if self.check_hz is not None:
+            _positive("stream", check_hz=self.check_hz)
         _ordered("stream", "degraded_periods", self.degraded_periods,
                  "failed_periods", self.failed_periods)
         _ordered("stream", "dropout_degraded", self.dropout_degraded,

@@ -68,8 +68,9 @@ class SafetyLayer:
         self.history: list[ev.Event] = []
 
     def step(self, t: float, obs: Any, link: Any | None = None,
-             chunk: ChunkStatus | None = None) -> StepSafety:
-        report = self.monitors.update(t, obs, link)
+             chunk: ChunkStatus | None = None, check_frames: bool = False) -> StepSafety:
+        """`check_frames`: the policy may be given this step's frames: check them now."""
+        report = self.monitors.update(t, obs, link, check_frames)
         events = list(report.events)
         events += self.zmod.update(t, report.depth())
         s = report.streams

@@ -4,8 +4,9 @@ Streams are named `{cam}/rgb`, `{cam}/depth`, `joints` and `link` (the recording
 `/health/{stream}` entities). A stream that fails raises one event of its kind, and one
 `sensor_ok` event once it has been fully healthy for `recovered_after_s`; in between it
 stays quiet, however often it flickers.
-The observation is read by duck typing (stamp, qpos, qvel, cams[cam].rgb/.rgb_stamp/
-.depth/.depth_stamp: robots.aloha.interface.Observation), so safety/ needs no stack.
+The observation is read by duck typing (stamp, qpos, qvel, cams[cam].source("rgb")/
+.rgb_stamp/.source("depth")/.depth_stamp: robots.aloha.interface.Observation), so safety/
+needs no stack; a frame's source is its pixels or a callable that makes them.
 """
 
 from __future__ import annotations
@@ -75,26 +76,31 @@ class HealthMonitor:
         self._motion = {c: _index(cfg.motion_joints.get(c, all_joints)) for c in self.cams}
         self._failed: dict[str, list[float]] = {}  # stream -> [failed at, ok since]
 
-    def update(self, t: float, obs: Any, link: Any | None = None) -> HealthReport:
-        """`t`: the robot clock now (robot.now()); `link`: the backend's LinkHealth."""
+    def update(self, t: float, obs: Any, link: Any | None = None,
+               check_frames: bool = False) -> HealthReport:
+        """`t`: the robot clock now (robot.now()); `link`: the backend's LinkHealth;
+        `check_frames`: check the newest frames' content now (a request may go out)."""
         q = np.asarray(obs.qpos, dtype=np.float64)
         if q.shape != self._joints.lower.shape or not np.isfinite(q).all():
             q = None  # no motion to judge frozen images by (the joint monitor says why)
         streams: dict[str, HealthState] = {}
         for c, mon in self._rgb.items():
             f = obs.cams.get(c)
-            streams[mon.name] = self._feed(mon, t, f and f.rgb, f and f.rgb_stamp, q, c)
+            streams[mon.name] = self._feed(mon, t, f and f.source("rgb"), f and f.rgb_stamp, q, c,
+                                           check_frames)
         for c, mon in self._depth.items():
             f = obs.cams.get(c)
-            streams[mon.name] = self._feed(mon, t, f and f.depth, f and f.depth_stamp, q, c)
+            streams[mon.name] = self._feed(mon, t, f and f.source("depth"), f and f.depth_stamp,
+                                           q, c, check_frames)
         streams["joints"] = self._joints.update(obs.stamp, obs.qpos, getattr(obs, "qvel", None))
         streams["link"] = self._link.update(t, obs.stamp, link)
         return HealthReport(streams, self._transitions(t, streams))
 
     def _feed(self, mon: StreamMonitor, t: float, frame: Any, stamp: Any,
-              q: np.ndarray | None, cam: str) -> HealthState:
+              q: np.ndarray | None, cam: str, check_now: bool) -> HealthState:
         stamp = math.nan if stamp is None else float(stamp)
-        return mon.update(t, frame, stamp, None if q is None else q[self._motion[cam]])
+        return mon.update(t, frame, stamp, None if q is None else q[self._motion[cam]],
+                          check_now)
 
     def _transitions(self, t: float, streams: dict[str, HealthState]) -> list[ev.Event]:
         """One event when a stream fails; one when it has been ok for `recovered_after_s`

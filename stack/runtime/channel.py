@@ -215,6 +215,13 @@ class PolicyChannel:
             x.events += self._answered(chunk, t, x)
         return x
 
+    def may_ask(self, step: int) -> bool:
+        """Whether `ask` may send this step's frames (asked before safety has looked at
+        them, so that every frame a policy is given has had its content checked)."""
+        if self.inference.in_flight:
+            return False
+        return self.executor.holding or self.executor.wants_chunk(step)  # holding: a probe
+
     def ask(self, x: Exchange, step: int, t: float, obs: Observation, z_mod: int,
             verdict: SafetyVerdict) -> list[Event]:
         """Send a request when the executor wants a chunk (or safety probes a failed
@@ -264,8 +271,8 @@ class PolicyChannel:
     def _input(self, obs: Observation, depth_cams: list[str]) -> dict[str, Any] | None:
         """The observation as this policy takes it; None while one of its cameras has no
         frame (asking would be refused, or crash it)."""
-        raw = obs.policy_input(self.prompt, with_depth=bool(depth_cams))
-        raw["depth"] = {c: d for c, d in raw["depth"].items() if c in depth_cams}
+        raw = obs.policy_input(self.prompt, with_depth=bool(depth_cams),
+                               cameras=tuple(self.policy.cameras) or None, depth_cams=depth_cams)
         pin = policy_observation(raw, self.policy.image_size, tuple(self.policy.cameras))
         missing = any(c not in pin["images"] for c in self.policy.cameras)
         return None if missing else pin

@@ -64,7 +64,8 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
             obs = robot.read()                                                   # read
             t = robot.now()
             x = channel.receive(step, t)                                         # a chunk
-            verdict = safety.observe(t, obs, robot.link(), channel.pending_since, ex)  # health
+            verdict = safety.observe(t, obs, robot.link(), channel.pending_since, ex,  # health
+                                     check_frames=channel.may_ask(step))
             z_mod = verdict.z_mod if parts.depth_enabled else 0                  # z_mod
             asked = channel.ask(x, step, t, obs, z_mod, verdict)                 # a request
             out = ex.step(step, obs.qpos)                   # blend -> limits -> ruckig -> guard

@@ -65,9 +65,12 @@ class LoopSafety:
         return cls(layer)
 
     def observe(self, t: float, obs: Observation, link: LinkHealth,
-                pending_since: float | None, executor: Executor) -> SafetyVerdict:
-        """Health, z_mod and the supervisor's decision for this step, carried out."""
-        s = self.layer.step(t, obs, link, ChunkStatus(self._steps_left, pending_since))
+                pending_since: float | None, executor: Executor,
+                check_frames: bool = False) -> SafetyVerdict:
+        """Health, z_mod and the supervisor's decision for this step, carried out;
+        `check_frames`: a request may go out with this step's frames (check them all)."""
+        s = self.layer.step(t, obs, link, ChunkStatus(self._steps_left, pending_since),
+                            check_frames)
         d = s.decision
         if d.hold and not executor.holding:
             executor.safe_hold(d.mode, t)
