@@ -10,7 +10,8 @@ the recorder alternate so that both see the same machine load.
 - `ms_per_frame`: process CPU per recorded control step (each new capture's 3 RGB as
   JPEG and 3 depth as uint16 mm, the four 14-series, health, body poses, cloth points,
   chunks), median over rounds; `ms_per_frame_wall` is the same in wall time (it
-  includes waiting for a core).
+  includes waiting for a core). Every capture of every camera is recorded here (the
+  recording's worst case; `configs/recording.yaml` keeps the head camera at 5 Hz).
 - `overhead_fraction`: (loop time with the recorder - without) / without, the finish
   (drain + footer) included; `on_step_ms_p50`: what `on_step` costs the loop thread.
 """
@@ -30,10 +31,12 @@ import numpy as np
 
 from robots.aloha.interface import CameraFrame, Observation
 from stack.config import load_yaml, named_config
-from stack.recorder import Recorder
+from stack.recorder import Recorder, RecordingConfig
 from stack.recorder.blueprint import default_joint_names
 from stack.runtime.step import ChunkEvent, StepRecord
 from stack.setup.robots import load_robot_config
+
+EVERY_FRAME = RecordingConfig(image_hz=None, image_cameras=None)
 
 if TYPE_CHECKING:
     from policy.configs import PolicyConfig
@@ -107,7 +110,7 @@ def _per_frame(world, cams: CameraSensors, rng, path: Path) -> dict:
     """Process CPU per recorded step, steps handed over at the control rate (50 Hz)."""
     records = [_advance(world, _step(world, cams, rng, i)) for i in range(FRAMES // 2)]
     records += [dataclasses.replace(r, step=r.step + len(records)) for r in records]
-    rec = Recorder(path)
+    rec = Recorder(path, images=EVERY_FRAME)
     rec.start(_meta(world))
     time.sleep(1.0)  # let the static part (meshes, layout) be written first
     c0, t0 = _cpu_s(), time.perf_counter()
@@ -131,7 +134,7 @@ def _overhead(world, cams: CameraSensors, rng, tmp: Path, rounds: int, steps: in
            "pressure": 0}
     for r in range(rounds):
         out["bare_s"] += sum(_loop(world, cams, rng, steps, None, []))
-        rec = Recorder(tmp / f"round{r}.rrd")
+        rec = Recorder(tmp / f"round{r}.rrd", images=EVERY_FRAME)
         t0 = time.perf_counter()
         rec.start(_meta(world))
         start = time.perf_counter() - t0

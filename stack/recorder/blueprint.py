@@ -1,6 +1,7 @@
 """The default review layout, saved in every recording as its default blueprint.
 
-Top: what the policy saw (RGB, then depth, per camera). Middle: joints per joint with
+Top: the cameras (RGB, then depth, per camera) whose frames the recording keeps, and
+for the others what the policy saw of them. Middle: joints per joint with
 the four pipeline stages overlaid (a tab per arm), the 3D scene, sensor health with
 z_mod and state lanes. Bottom: routing heatmaps, chunk latency and modality share, the
 safety event log, the episode's metadata.
@@ -22,12 +23,17 @@ def default_joint_names() -> list[str]:
 
 
 def build(
-    cameras: Sequence[str] = DEFAULT_CAMERAS, joint_names: Sequence[str] | None = None
+    cameras: Sequence[str] = DEFAULT_CAMERAS,
+    joint_names: Sequence[str] | None = None,
+    kept: Sequence[str] | None = None,
 ) -> rrb.Blueprint:
+    """`kept`: the cameras whose own frames are recorded (None: all)."""
     names = list(joint_names or default_joint_names())
+    kept = list(cameras) if kept is None else [c for c in cameras if c in kept]
     return rrb.Blueprint(
         rrb.Vertical(
-            _camera_row(cameras), _state_row(names), _policy_row(cameras), row_shares=[3, 5, 3]
+            _camera_row(cameras, kept), _state_row(names), _policy_row(cameras),
+            row_shares=[3, 5, 3],
         ),
         rrb.TimePanel(timeline=E.SIM_TIME, state="collapsed", play_state="following"),
         rrb.SelectionPanel(state="collapsed"),
@@ -92,9 +98,11 @@ def _policy_row(cameras: Sequence[str]) -> rrb.Horizontal:
     )
 
 
-def _camera_row(cameras: Sequence[str]) -> rrb.Horizontal:
-    views = [rrb.Spatial2DView(name=f"{c} RGB", origin=E.cam_rgb(c)) for c in cameras]
-    views += [rrb.Spatial2DView(name=f"{c} depth", origin=E.cam_depth(c)) for c in cameras]
+def _camera_row(cameras: Sequence[str], kept: Sequence[str]) -> rrb.Horizontal:
+    views = [rrb.Spatial2DView(name=f"{c} RGB", origin=E.cam_rgb(c)) if c in kept else
+             rrb.Spatial2DView(name=f"{c} (policy input)", origin=E.policy_input_rgb(c))
+             for c in cameras]
+    views += [rrb.Spatial2DView(name=f"{c} depth", origin=E.cam_depth(c)) for c in kept]
     return rrb.Horizontal(*views)
 
 

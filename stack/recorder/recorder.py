@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from stack.recorder import blueprint
+from stack.recorder.images import FramePicker, RecordingConfig
 from stack.recorder.provenance import code_revision, package_versions
 from stack.recorder.writer import RecordingWriter, WriterSettings
 from stack.runtime.step import StepRecord, StepSubscriber
@@ -28,13 +29,18 @@ class Recorder(StepSubscriber):
         path: str | Path,
         settings: WriterSettings | None = None,
         on_problem: Callable[[str, str], None] | None = None,
+        images: RecordingConfig | None = None,
+        camera_period_s: float = 1 / 30,
     ) -> None:
         self.path = Path(path)
         self.writer = RecordingWriter(self.path, settings, on_problem)
+        self.images = images or RecordingConfig()
+        self.picker = FramePicker(self.images, camera_period_s)
 
     def start(self, meta: dict[str, Any]) -> None:
         layout = blueprint.build(
-            meta.get("cameras") or blueprint.DEFAULT_CAMERAS, meta.get("joint_names")
+            meta.get("cameras") or blueprint.DEFAULT_CAMERAS, meta.get("joint_names"),
+            kept=self.images.image_cameras,
         )
         provenance = {
             "code_revision": meta.get("code_revision") or code_revision(),
@@ -43,7 +49,8 @@ class Recorder(StepSubscriber):
         self.writer.open(meta, layout, provenance)
 
     def on_step(self, rec: StepRecord) -> None:
-        self.writer.submit(rec)
+        # Here, on the loop's thread: the twin can make a frame's pixels only in its step.
+        self.writer.submit(rec, self.picker.pick(rec.obs))
 
     def finish(self, summary: dict[str, Any]) -> None:
         self.writer.close(summary)

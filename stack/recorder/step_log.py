@@ -16,6 +16,7 @@ import rerun as rr
 
 from stack.recorder import entities as E
 from stack.recorder.columns import ColumnBuffer
+from stack.recorder.images import Frames
 from stack.recorder.robot3d import Robot3D
 from stack.runtime.step import ChunkEvent, StepRecord
 
@@ -105,8 +106,9 @@ class StepLogger:
             level="INFO"))
 
     # --- each step ------------------------------------------------------------------------
-    def add(self, rec: StepRecord, *, full: bool = True) -> None:
-        """Log one step; `full=False` (under pressure) keeps joints, health and events only."""
+    def add(self, rec: StepRecord, frames: Frames, *, full: bool = True) -> None:
+        """Log one step and the camera frames kept with it; `full=False` (under pressure)
+        keeps joints, health and events only."""
         s, b, step, t = self.stream, self.buf, int(rec.step), float(rec.t)
         s.set_time(E.STEP, sequence=step)
         s.set_time(E.SIM_TIME, duration=t)
@@ -133,8 +135,9 @@ class StepLogger:
             self._chunk(rec.chunk, rec.policy_input if full else None)
         if not full:
             return
-        for cam, frame in rec.obs.cams.items():
-            self._frame(cam, frame, step, t)
+        for (cam, stream), (image, stamp) in frames.items():
+            self._frame(E.cam_rgb(cam) if stream == "rgb" else E.cam_depth(cam), image, stamp,
+                        "jpeg" if stream == "rgb" else "depth_mm", step, t)
         self._ground_truth(rec, step, t)
 
     def send(self) -> None:
@@ -156,22 +159,19 @@ class StepLogger:
                                                         media_type="text/markdown"), static=True)
 
     # --- parts ----------------------------------------------------------------------------
-    def _frame(self, cam: str, frame: Any, step: int, t: float) -> None:
-        # Cameras run slower than the loop (30 Hz against 50 Hz): each capture is logged
-        # once, at the step it arrived; between captures the viewer holds it, as the robot
-        # did. A dropout is logged as a Clear, so it shows blank rather than a stale frame.
-        # A stream that never had a frame (a camera without depth) gets no entity at all.
-        for at, image, stamp, kind in ((E.cam_rgb(cam), frame.rgb, frame.rgb_stamp, "jpeg"),
-                                       (E.cam_depth(cam), frame.depth, frame.depth_stamp,
-                                        "depth_mm")):
-            if image is None:
-                if self.stamps.get(at) is not None:  # lost: clear it once
-                    self.stream.log(at, rr.Clear(recursive=False))
-                self.stamps[at] = None
-            elif self.stamps.get(at) != stamp:
-                data = self._jpeg(image) if kind == "jpeg" else _depth_mm(image)
-                self.buf.add(at, kind, step, t, data)
-                self.stamps[at] = stamp
+    def _frame(self, at: str, image: np.ndarray | None, stamp: float, kind: str, step: int,
+               t: float) -> None:
+        # A kept frame is logged once, at the step it arrived; between frames the viewer
+        # holds it, as the robot did. A dropout is logged as a Clear, so it shows blank
+        # rather than a stale frame. A stream never kept gets no entity at all.
+        if image is None:
+            if self.stamps.get(at) is not None:  # lost: clear it once
+                self.stream.log(at, rr.Clear(recursive=False))
+            self.stamps[at] = None
+        elif self.stamps.get(at) != stamp:
+            data = self._jpeg(image) if kind == "jpeg" else _depth_mm(image)
+            self.buf.add(at, kind, step, t, data)
+            self.stamps[at] = stamp
 
     def _jpeg(self, rgb: np.ndarray) -> bytes:
         bgr = cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR)

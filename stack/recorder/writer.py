@@ -29,6 +29,7 @@ from typing import Any
 import rerun as rr
 
 from stack.errors import UserError
+from stack.recorder.images import Frames
 from stack.recorder.repair import cut_torn_tail
 from stack.recorder.step_log import StepLogger
 from stack.runtime.step import StepRecord
@@ -90,8 +91,10 @@ class RecordingWriter:
         self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
         self._thread.start()
 
-    def submit(self, rec: StepRecord) -> None:
-        """Hand over one step; never blocks (the loop's arrays must not be mutated after)."""
+    def submit(self, rec: StepRecord, frames: Frames | None = None) -> None:
+        """Hand over one step and the camera frames to keep with it (images.FramePicker);
+        never blocks (the loop's arrays must not be mutated after)."""
+        frames = frames or {}
         s = self.settings
         with self._cond:
             self.counts["seen"] += 1
@@ -99,11 +102,11 @@ class RecordingWriter:
                 self.counts["dropped"] += 1
                 return
             if self._full_waiting < s.max_frames:
-                self._queue.append(("step", rec))
+                self._queue.append(("step", (rec, frames)))
                 self._full_waiting += 1
             elif len(self._queue) < s.max_frames + s.max_light:
                 light = dataclasses.replace(rec, ground_truth={}, policy_input=None)
-                self._queue.append(("light", light))
+                self._queue.append(("light", (light, {})))
                 self.counts["light"] += 1
             else:
                 self.counts["dropped"] += 1
@@ -153,7 +156,7 @@ class RecordingWriter:
                 if kind == "start":
                     logger.start(*item)
                 elif kind in ("step", "light"):
-                    logger.add(item, full=kind == "step")
+                    logger.add(*item, full=kind == "step")
                     self.counts["written"] += 1
                     written = True
                     pending += 1

@@ -59,11 +59,18 @@ def _safety_cls() -> type:
     return SafetyConfig
 
 
+def _recording_cls() -> type:
+    from stack.recorder.images import RecordingConfig
+
+    return RecordingConfig
+
+
 SECTIONS: dict[str, Section] = {
     "robot": Section("robots", _robot_cls),
     "task": Section("tasks", lambda: TaskConfig),
     "executor": Section("", _executor_cls, fixed_name="executor"),
     "safety": Section("", _safety_cls, fixed_name="safety"),
+    "recording": Section("", _recording_cls, fixed_name="recording"),
 }
 
 
@@ -74,6 +81,7 @@ class RunConfig:
     task: TaskConfig
     executor: Any
     safety: Any
+    recording: Any
     sources: dict[str, str]  # section -> file it came from
 
     @property

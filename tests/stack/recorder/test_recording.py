@@ -10,12 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stack.recorder import Recorder, WriterSettings
+from stack.recorder import Recorder, RecordingConfig, WriterSettings
 from stack.recorder import entities as E
 from stack.recorder.readback import Recording
 from tests.stack.recorder import episode
 
 STEPS = 40
+EVERY_FRAME = RecordingConfig(image_hz=None, image_cameras=None)
 DROP_AT = 30  # depth lost on every camera from this step
 
 
@@ -23,7 +24,8 @@ DROP_AT = 30  # depth lost on every camera from this step
 def recorded(tmp_path_factory):
     path = tmp_path_factory.mktemp("rec") / "episode.rrd"
     recs = list(episode.records(STEPS, depth_drop_at=DROP_AT))
-    recorder = Recorder(path, WriterSettings(max_frames=STEPS))  # room for all: none kept light
+    recorder = Recorder(path, WriterSettings(max_frames=STEPS),  # room for all: none kept light
+                        images=EVERY_FRAME)
     recorder.start(episode.meta())
     for rec in recs:
         recorder.on_step(rec)
@@ -125,12 +127,12 @@ def test_a_camera_slower_than_the_loop_is_logged_once_per_capture(tmp_path):
     for r in episode.records(20):
         if int(r.t * 30.0 + 1e-9) != tick:  # a new capture, stamped at its clock tick
             tick = int(r.t * 30.0 + 1e-9)
-            cams = {c: dataclasses.replace(f, rgb_stamp=tick / 30.0, depth_stamp=tick / 30.0)
+            cams = {c: f.replace(rgb_stamp=tick / 30.0, depth_stamp=tick / 30.0)
                     for c, f in r.obs.cams.items()}
             arrived.append(r.step)
         recs.append(dataclasses.replace(r, obs=dataclasses.replace(r.obs, cams=cams)))
     path = tmp_path / "episode.rrd"
-    recorder = Recorder(path, WriterSettings(max_frames=len(recs)))
+    recorder = Recorder(path, WriterSettings(max_frames=len(recs)), images=EVERY_FRAME)
     recorder.start(episode.meta())
     for r in recs:
         recorder.on_step(r)
@@ -140,3 +142,38 @@ def test_a_camera_slower_than_the_loop_is_logged_once_per_capture(tmp_path):
     for cam in episode.CAMERAS:
         assert back.steps(E.cam_rgb(cam), "EncodedImage:blob") == arrived
         assert back.steps(E.cam_depth(cam), "DepthImage:buffer") == arrived
+
+
+def test_by_default_the_head_camera_is_kept_at_5_hz_and_the_wrists_as_the_policy_saw_them(
+        tmp_path):
+    # 30 Hz captures on the 50 Hz loop for 1.2 s: 36 captures, every 6th kept (5 Hz).
+    recs, tick = [], None
+    for r in episode.records(60):
+        if int(r.t * 30.0 + 1e-9) != tick:
+            tick = int(r.t * 30.0 + 1e-9)
+            cams = {c: f.replace(rgb_stamp=tick / 30.0, depth_stamp=tick / 30.0)
+                    for c, f in r.obs.cams.items()}
+        seen = {"images": {c: np.zeros((8, 8, 3), np.uint8) for c in cams}} if r.chunk else None
+        recs.append(dataclasses.replace(r, obs=dataclasses.replace(r.obs, cams=cams),
+                                        policy_input=seen))
+    path = tmp_path / "episode.rrd"
+    recorder = Recorder(path, WriterSettings(max_frames=len(recs)))
+    recorder.start(episode.meta())
+    for r in recs:
+        recorder.on_step(r)
+    recorder.finish({})
+    back = Recording(path)
+    kept = back.steps(E.cam_rgb("cam_high"), "EncodedImage:blob")
+    times = [recs[k].obs.cams["cam_high"].rgb_stamp for k in kept]
+    assert len(kept) == 6 and np.allclose(np.diff(times), 0.2)
+    assert back.steps(E.cam_depth("cam_high"), "DepthImage:buffer") == kept
+    paths = back.entity_paths()
+    for cam in ("cam_left_wrist", "cam_right_wrist"):
+        assert E.cam_rgb(cam) not in paths and E.cam_depth(cam) not in paths
+        assert E.policy_input_rgb(cam) in paths  # what the policy saw of it, per chunk
+
+
+@pytest.mark.parametrize("bad", [{"image_hz": 0}, {"image_hz": float("nan")}])
+def test_a_recording_rate_that_makes_no_sense_is_refused(bad):
+    with pytest.raises(ValueError, match="image_hz"):
+        RecordingConfig(**bad)

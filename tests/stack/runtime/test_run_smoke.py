@@ -88,7 +88,8 @@ def test_no_depth_runs_a_twin_without_depth_cameras(tmp_path):
 
     out = tmp_path / "runs"
     argv = ["run", "--robot", "aloha_twin", "--task", "fold", "--seed", "3", "--no-depth",
-            "--out", str(out), "--set", "task.episode_s=0.3", *FAST]
+            "--out", str(out), "--set", "task.episode_s=0.3", "--set",
+            "recording.image_cameras=null", *FAST]
     assert main(argv) == 0
     (episode,) = list(out.iterdir())
     summary = json.loads((episode / "summary.json").read_text())
@@ -103,8 +104,6 @@ def test_a_camera_without_a_frame_at_a_request_is_no_crash():
     """A camera read that gives nothing at the step a chunk is asked for (before the
     monitors could judge it): the request waits a step (it used to raise out of the
     policy), and the episode carries on."""
-    import dataclasses
-
     from stack.setup import assemble
 
     class DropsOnce:
@@ -116,7 +115,7 @@ def test_a_camera_without_a_frame_at_a_request_is_no_crash():
             self.reads += 1
             if self.reads == 10:  # step 8, which asks for the second chunk
                 frame = obs.cams["cam_high"]
-                obs.cams["cam_high"] = dataclasses.replace(frame, rgb=None, depth=None)
+                obs.cams["cam_high"] = frame.replace(rgb=None, depth=None)
             return obs
 
         def __getattr__(self, name):

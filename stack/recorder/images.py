@@ -1,0 +1,68 @@
+"""Which camera frames a recording keeps: a recorder setting (`configs/recording.yaml`).
+
+The policy's own input is kept with every chunk (`/policy/input`); the cameras' frames at
+full size are kept for the cameras and at the rate named here, by default the head camera
+at 5 Hz: what a reviewer looks at, without paying the twin's renderer for every frame of
+every camera. `image_hz: null` keeps every capture of the cameras named.
+
+Runs on the loop's thread, in the step that read the frames: only there can a twin still
+make a frame's pixels (twin/sensors.py), and the writer thread must get plain arrays.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from robots.aloha.interface import Observation
+
+# (camera, "rgb" | "depth") -> (the frame, None for a dropout; its capture stamp)
+Frames = dict[tuple[str, str], tuple[np.ndarray | None, float]]
+
+
+@dataclass
+class RecordingConfig:
+    image_hz: float | None = 5.0  # full-size camera frames kept at most this often; None: all
+    image_cameras: list[str] | None = field(default_factory=lambda: ["cam_high"])  # None: all
+
+    def __post_init__(self) -> None:
+        if self.image_hz is not None and not (math.isfinite(self.image_hz)
+                                              and self.image_hz > 0):
+            raise ValueError(f"image_hz = {self.image_hz!r}: give a rate in Hz > 0, or null "
+                             "for every frame")
+
+
+class FramePicker:
+    """Per camera stream: the frames due (new, and at least 1/image_hz after the last
+    kept), as arrays; a dropout after a kept frame too (the recording clears it)."""
+
+    def __init__(self, cfg: RecordingConfig, camera_period_s: float) -> None:
+        self.cfg = cfg
+        self.slack = 0.5 * camera_period_s  # a 30 Hz camera kept at 5 Hz: every 6th frame
+        self._kept: dict[tuple[str, str], float] = {}  # (cam, stream) -> stamp; NaN: cleared
+
+    def pick(self, obs: Observation) -> Frames:
+        out: Frames = {}
+        for cam, frame in obs.cams.items():
+            if self.cfg.image_cameras is not None and cam not in self.cfg.image_cameras:
+                continue
+            for stream, stamp in (("rgb", frame.rgb_stamp), ("depth", frame.depth_stamp)):
+                if self._due(cam, stream, frame.arrived(stream), stamp):
+                    image = frame.rgb if stream == "rgb" else frame.depth
+                    out[(cam, stream)] = (image, stamp)
+        return out
+
+    def _due(self, cam: str, stream: str, arrived: bool, stamp: float) -> bool:
+        key = (cam, stream)
+        last = self._kept.get(key, math.nan)
+        if not arrived:
+            self._kept[key] = math.nan
+            return not math.isnan(last)
+        if not math.isnan(last):
+            hz = self.cfg.image_hz
+            if stamp <= last or (hz is not None and stamp - last < 1.0 / hz - self.slack):
+                return False
+        self._kept[key] = stamp
+        return True
