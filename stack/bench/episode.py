@@ -8,7 +8,8 @@ own methods for this run only (the episode is the same: its command digest is th
 
 - `physics`: the twin's `World.advance` (MuJoCo's steps), less the scorer inside it;
 - `scorer`: the task's rubric (`update` after each advance, `score()` each step);
-- `rendering`: the cameras' frames (`World.render`); `depth_noise`: the depth model;
+- `rendering`: the cameras' frames (`CameraRenderer.render_camera`: only the frames a
+  reader asked for are drawn, twin/sensors.py); `depth_noise`: the depth model;
 - `monitors`: the safety layer's step (health, z_mod, supervisor: `LoopSafety.observe`);
 - `policy`: `infer` on the loop's thread (simulated time; `--realtime` runs it beside);
 - `executor`: blending, limits, ruckig and the guard (`Executor.step`);
@@ -38,27 +39,33 @@ CASES = (  # label, task, depth
 
 
 class StageClock:
-    """Wall time per stage, from the parts' own methods wrapped for one run."""
+    """Wall time per stage, from the parts' own methods wrapped for one run. Stages nest
+    (the scorer inside physics; a frame drawn for the monitors, the policy's input or the
+    recorder inside theirs): a nested stage's time counts for it alone."""
 
     def __init__(self) -> None:
         self.seconds = dict.fromkeys(STAGES, 0.0)
-        self._inner = 0.0  # scorer time spent inside World.advance
-        self._in_physics = False
+        self._open: list[str] = []  # the stages running now, outermost first
         self.physics_dt: float | None = None  # the twin's, once instrumented
 
-    def wrap(self, obj: Any, method: str, stage: str, inside_physics: bool = False) -> None:
+    def timed(self, stage: str, fn: Any, *args: Any, **kwargs: Any) -> Any:
+        t0 = time.perf_counter()
+        self._open.append(stage)
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            self._open.pop()
+            dt = time.perf_counter() - t0
+            self.seconds[stage] += dt
+            if self._open:
+                self.seconds[self._open[-1]] -= dt
+
+    def wrap(self, obj: Any, method: str, stage: str) -> None:
         fn = getattr(obj, method)
 
         @functools.wraps(fn)
         def timed(*args: Any, **kwargs: Any) -> Any:
-            t0 = time.perf_counter()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                dt = time.perf_counter() - t0
-                self.seconds[stage] += dt
-                if inside_physics and self._in_physics:
-                    self._inner += dt
+            return self.timed(stage, fn, *args, **kwargs)
 
         setattr(obj, method, timed)
 
@@ -68,10 +75,10 @@ class StageClock:
         if twin is not None:
             world = twin.world
             self.physics_dt = world.physics_dt
-            self._wrap_advance(world)
-            self.wrap(world.task, "update", "scorer", inside_physics=True)
+            self.wrap(world, "advance", "physics")
+            self.wrap(world.task, "update", "scorer")
             self.wrap(world, "score", "scorer")
-            self.wrap(world, "render", "rendering")
+            self.wrap(world.renderer(), "render_camera", "rendering")
             noise = twin.sensors.noise  # frozen models: time them through a stand-in
             for cam, model in noise.items():
                 noise[cam] = _TimedNoise(model, self)
@@ -84,25 +91,9 @@ class StageClock:
             if isinstance(sub, Recorder):
                 self.wrap(sub, "on_step", "recording")
 
-    def _wrap_advance(self, world: Any) -> None:
-        fn = world.advance
-
-        @functools.wraps(fn)
-        def timed(*args: Any, **kwargs: Any) -> Any:
-            t0 = time.perf_counter()
-            self._in_physics = True
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                self._in_physics = False
-                self.seconds["physics"] += time.perf_counter() - t0
-
-        world.advance = timed
-
     def split(self, wall_s: float) -> dict[str, float]:
-        """Seconds per stage; physics without the scorer inside it, `rest` the remainder."""
+        """Seconds per stage, `rest` the remainder."""
         out = dict(self.seconds)
-        out["physics"] -= self._inner
         out["rest"] = max(0.0, wall_s - sum(v for k, v in out.items() if k != "rest"))
         return out
 
@@ -114,11 +105,7 @@ class _TimedNoise:
         self.model, self.clock = model, clock
 
     def apply(self, *args: Any, **kwargs: Any) -> Any:
-        t0 = time.perf_counter()
-        try:
-            return self.model.apply(*args, **kwargs)
-        finally:
-            self.clock.seconds["depth_noise"] += time.perf_counter() - t0
+        return self.clock.timed("depth_noise", self.model.apply, *args, **kwargs)
 
 
 def measure(task: str, depth: bool, *, policy: str | None = None, seed: int = SEED,
