@@ -182,8 +182,13 @@ def _add_tcp_sites(spec: mujoco.MjSpec) -> None:
         )
 
 
-def _configure_physics_and_visual(spec: mujoco.MjSpec, physics_dt: float) -> None:
+def _configure_physics_and_visual(spec: mujoco.MjSpec, physics_dt: float, sleep: bool) -> None:
     spec.option.timestep = physics_dt
+    if sleep:
+        # MuJoCo's sleeping islands: a tree still (every dof under sleep_tolerance, 1 mm/s)
+        # for 10 steps leaves the pipeline with its contacts until something awake touches
+        # it; the arms (actuated) never sleep. The resting cloth is most of a fold's cost.
+        spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
     spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
     spec.option.iterations = 50
     spec.option.ls_iterations = 20
@@ -223,9 +228,10 @@ def build_spec(
     task_hook: TaskHook | None = None,
     physics_dt: float = 0.002,
     joint_ranges: Mapping[str, tuple[float, float]] | None = None,
+    sleep: bool = False,
 ) -> mujoco.MjSpec:
     """The scene as an MjSpec: arms, table, lights, cameras, physics; `task_hook(spec)` adds
-    the task's objects. Compile it with `spec.compile()`."""
+    the task's objects; `sleep` lets still objects sleep. Compile it with `spec.compile()`."""
     if not (physics_dt > 0 and math.isfinite(physics_dt)):
         raise ValueError(f"physics_dt = {physics_dt!r}: give a positive time step in seconds")
     spec = mujoco.MjSpec.from_file(str(assets_dir() / "bimanual_viperx_transfer_cube.xml"))
@@ -234,7 +240,7 @@ def build_spec(
     _add_environment(spec)
     _add_cameras(spec)
     _add_tcp_sites(spec)
-    _configure_physics_and_visual(spec, physics_dt)
+    _configure_physics_and_visual(spec, physics_dt, sleep)
     if joint_ranges:
         _apply_joint_ranges(spec, joint_ranges)
     if task_hook is not None:

@@ -27,11 +27,12 @@ class World:
         physics_dt: float = 0.002,
         seed: int = 0,
         joint_ranges: Mapping[str, tuple[float, float]] | None = None,
+        sleep: bool = False,
     ):
         self.task = task
         self.physics_dt = float(physics_dt)
         self.joint_ranges = dict(joint_ranges) if joint_ranges else None
-        self.spec = scene.build_spec(task.build, self.physics_dt, joint_ranges)
+        self.spec = scene.build_spec(task.build, self.physics_dt, joint_ranges, sleep)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self.joints = scene.JointMap(self.model)
@@ -148,6 +149,8 @@ def make_world(
     physics_dt: float = 0.002,
     seed: int = 0,
     joint_ranges: Mapping[str, tuple[float, float]] | None = None,
+    sleep: bool = False,
 ) -> World:
-    """A World for a registered task (`twin.tasks.names()`); params None = the task defaults."""
-    return World(make_task(task, params), render, physics_dt, seed, joint_ranges)
+    """A World for a registered task (`twin.tasks.names()`); params None = the task defaults;
+    `sleep`: still objects sleep (MuJoCo's sleeping islands, scene.py)."""
+    return World(make_task(task, params), render, physics_dt, seed, joint_ranges, sleep)

@@ -8,6 +8,10 @@ twin:
   # 1.3x faster per episode than 2 ms with the scripted experts and the shipped fold
   # policy unchanged within their intervals (twin/README.md, "Physics step").
   physics_dt: 0.004
+  # Still objects (the cloth at rest, vegetables on the table) leave the physics until
+  # something awake touches them: the fold's physics ~1.6x faster, the experts' success
+  # unchanged within its intervals (twin/README.md, "Sleeping").
+  sleep: true
   camera:
     width: 224
     height: 224

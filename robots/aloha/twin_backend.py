@@ -80,6 +80,7 @@ class TwinBackend:
                 physics_dt=self.twin_cfg.physics_dt,
                 seed=self.seed,
                 joint_ranges=self.description.native_ranges(BACKEND),
+                sleep=self.twin_cfg.sleep,
             )
         except ValueError as e:
             raise RobotError(f"aloha_twin: {e}") from None

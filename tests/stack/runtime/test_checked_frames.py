@@ -3,8 +3,6 @@ monitors check the twin's cameras at 10 Hz only (its pixels are made when read).
 
 from __future__ import annotations
 
-import numpy as np
-
 from stack.runtime.step import StepRecord, StepSubscriber
 from stack.setup import assemble
 
