@@ -29,6 +29,7 @@ from typing import Any
 import rerun as rr
 
 from stack.errors import UserError
+from stack.recorder import streams
 from stack.recorder.images import Frames
 from stack.recorder.repair import cut_torn_tail
 from stack.recorder.step_log import StepLogger
@@ -82,7 +83,7 @@ class RecordingWriter:
             APPLICATION_ID, recording_id=str(uuid.uuid4()), send_properties=True
         )
         try:
-            self.stream.save(self.path, default_blueprint=blueprint)
+            streams.save(self.stream, self.path, blueprint, APPLICATION_ID)
         except RuntimeError as e:
             raise UserError(f"cannot write the recording {self.path}: {_cause(self.path, e)}; "
                             "pass --out to a writable folder with free space") from None
@@ -124,6 +125,9 @@ class RecordingWriter:
         self._thread.join(self.settings.close_timeout_s)
         if self._thread.is_alive():
             self._fail(f"the writer did not finish within {self.settings.close_timeout_s:.0f} s")
+        else:  # finished: let Rerun free the stream's threads and buffers
+            self.stream = self.logger = None
+            streams.release()
         self._thread = None
         return self.status
 
