@@ -175,6 +175,12 @@ def _add_train(p: argparse.ArgumentParser) -> None:
     add_arguments(p)
 
 
+def _add_data(p: argparse.ArgumentParser) -> None:
+    from stack.commands.data import add_arguments
+
+    add_arguments(p)
+
+
 def _add_drill(p: argparse.ArgumentParser) -> None:
     p.add_argument("names", nargs="*", metavar="NAME", help="drills to run (configs/drills.yaml)")
     p.add_argument("--all", dest="all_", action="store_true", help="run the whole catalog")
@@ -228,6 +234,8 @@ COMMANDS: tuple[tuple[str, str, Callable[[argparse.ArgumentParser], None], str],
      "stack.commands.demos:demos_command"),
     ("train", "train CoRE-VLA (or the dense ablation) on demonstrations", _add_train,
      "stack.commands.train:train_command"),
+    ("data", "datasets in and out: LeRobot v3.0 export and import", _add_data,
+     "stack.commands.data:data_command"),
     ("drill", "run the sensor-fault drills: a pass/fail report", _add_drill,
      "stack.commands.drill:drill_command"),
     ("serve-policy", "serve a policy to robots over zenoh", _add_serve_policy,

@@ -21,7 +21,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="append",
         required=True,
         metavar="DIR",
-        help="a `stack demos` dataset (repeat to train on several)",
+        help="a `stack demos` dataset, or lerobot:PATH for a LeRobot v3 dataset (repeat to "
+        "train on several)",
     )
     p.add_argument(
         "--config",
@@ -57,8 +58,12 @@ def train_command(args: argparse.Namespace) -> int:
 
     cfg, path = load_train_config(args.config, args.overrides)
     for d in args.data:
-        if not Path(d).is_dir():
-            raise UserError(f"--data {d} is not a folder: pass a `stack demos` dataset")
+        folder = d.removeprefix("lerobot:")
+        if not Path(folder).is_dir():
+            raise UserError(
+                f"--data {d}: {folder} is not a folder: pass a `stack demos` dataset or "
+                "lerobot:PATH"
+            )
     out = Path(args.out)
     meta = {"trained_by": "stack train", "command": _command_line(args), "config_file": str(path)}
     run = prepare(cfg, list(args.data), out, args.resume, meta)

@@ -105,6 +105,18 @@ def load_episode(path: Path, mmap: bool = True) -> dict[str, Any]:
     return out
 
 
+def write_episode(path: Path, streams: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
+    """One episode's streams and meta.json at `path`, whole or not at all."""
+    tmp = path.with_name(path.name + ".partial")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    for k in STREAMS:
+        np.save(tmp / f"{k}.npy", streams[k])
+    write_json_atomic(tmp / "meta.json", meta)
+    shutil.rmtree(path, ignore_errors=True)
+    tmp.rename(path)  # the episode appears whole or not at all
+
+
 class DemoWriter(StepSubscriber):
     """Collects one episode's frames at the policy's resolution and writes them at the end."""
 
@@ -143,13 +155,7 @@ class DemoWriter(StepSubscriber):
     def finish(self, summary: dict[str, Any]) -> None:
         if not summary["success"] and not self.keep_failed:
             return
-        tmp = self.dir.with_name(self.dir.name + ".partial")
-        shutil.rmtree(tmp, ignore_errors=True)
-        tmp.mkdir(parents=True)
-        for k, frames in self.frames.items():
-            np.save(tmp / f"{k}.npy", np.stack(frames))
+        streams = {k: np.stack(frames) for k, frames in self.frames.items()}
         meta = {k: summary[k] for k in ("seed", "success", "score", "subgoals", "steps")}
-        write_json_atomic(tmp / "meta.json", meta)
-        shutil.rmtree(self.dir, ignore_errors=True)
-        tmp.rename(self.dir)  # the episode appears whole or not at all
+        write_episode(self.dir, streams, meta)
         self.kept = True

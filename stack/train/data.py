@@ -21,11 +21,13 @@ import numpy as np
 import torch
 
 from stack.data.dataset import DatasetInfo, complete_episodes, load_episode
+from stack.data.lerobot.reader import read_lerobot
 from stack.errors import UserError
 
 # A joint the demonstrations barely move must not amplify sensor noise into huge
 # normalized inputs: standard deviations are floored (rad, or gripper units).
 STD_FLOOR = 0.01
+LEROBOT = "lerobot:"  # --data lerobot:PATH: a LeRobot v3 dataset
 STILL = 1e-6  # rad/s: a command moving slower than this stands still (the expert waits)
 
 
@@ -66,13 +68,18 @@ def _fix(path: Path) -> str:
     return f"delete {path} and re-run `stack demos` with the same --out (it resumes)"
 
 
-def _open_episode(path: Path, info: DatasetInfo, stream: str, creep_speed: float) -> Episode:
+def _read_episode(path: Path) -> dict:
     try:
-        raw = load_episode(path, mmap=True)
+        return load_episode(path, mmap=True)
     except (OSError, ValueError, json.JSONDecodeError, UnicodeDecodeError) as e:
         raise UserError(
             f"episode {path} is unreadable ({type(e).__name__}): {_fix(path)}"
         ) from None
+
+
+def _open_episode(
+    path: Path, raw: dict, info: DatasetInfo, stream: str, creep_speed: float
+) -> Episode:
     F, n, S = len(raw["frame_step"]), len(info.cameras), info.image_size
     want = {
         "rgb": ((F, n, S, S, 3), np.uint8),
@@ -99,7 +106,7 @@ def _open_episode(path: Path, info: DatasetInfo, stream: str, creep_speed: float
     return Episode(
         path,
         seed,
-        info.prompt,
+        raw.get("prompt", info.prompt),
         steps,
         raw["rgb"],
         raw["depth"],
@@ -107,6 +114,20 @@ def _open_episode(path: Path, info: DatasetInfo, stream: str, creep_speed: float
         actions,
         kept_steps(actions, creep_speed, info.fps),
     )
+
+
+def _source(root: str | Path, image_size: int) -> tuple[DatasetInfo, list[tuple[Path, dict]]]:
+    """A dataset's info and its episodes (path, streams): a `stack demos` folder, or a
+    LeRobot v3 dataset as `lerobot:PATH` (read whole, frames letterboxed to the policy's)."""
+    root = str(root)
+    if root.startswith(LEROBOT):
+        src = read_lerobot(root[len(LEROBOT) :], image_size)
+        return src.info, [(src.root / f"episode {i}", raw) for i, raw in enumerate(src.episodes)]
+    info = DatasetInfo.read(Path(root))
+    paths = complete_episodes(Path(root))
+    if not paths:
+        raise UserError(f"{root} holds no complete episode: run `stack demos --out {root}` first")
+    return info, [(p, _read_episode(p)) for p in paths]
 
 
 class DemoData:
@@ -134,17 +155,12 @@ class DemoData:
         self.cam_index: list[list[int]] = []  # per dataset: policy camera -> stored position
         ep_dataset: list[int] = []
         for d, root in enumerate(roots):
-            info = DatasetInfo.read(Path(root))
+            info, raws = _source(root, image_size)
             self._check(Path(root), info, image_size)
             self.infos.append(info)
             self.cam_index.append([info.cameras.index(c) for c in cameras])
-            paths = complete_episodes(Path(root))
-            if not paths:
-                raise UserError(
-                    f"{root} holds no complete episode: run `stack demos --out {root}` first"
-                )
-            for p in paths:
-                ep = _open_episode(p, info, stream, creep_speed)
+            for p, raw in raws:
+                ep = _open_episode(p, raw, info, stream, creep_speed)
                 if ep.state.shape[1] != state_dim or ep.actions.shape[1] != action_dim:
                     raise UserError(
                         f"episode {p} has {ep.state.shape[1]}-d state / {ep.actions.shape[1]}-d "

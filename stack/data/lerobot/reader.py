@@ -142,7 +142,7 @@ def _episode(root: Path, doc: dict, info: DatasetInfo, ep: dict, tasks: dict[int
     e, feats = ep["episode_index"], doc["features"]
     rows = _rows(root, doc, ep, tables)
     F = rows.num_rows
-    if F == 0 or F != ep["length"]:
+    if F == 0 or ep["length"] != F:
         raise _fail(root, f"episode {e} has {F} rows, its metadata says {ep['length']}")
 
     def col(key: str) -> np.ndarray:

@@ -6,6 +6,7 @@ an episode's frames are found by the `from_timestamp` its metadata records.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable
 from fractions import Fraction
 from pathlib import Path
@@ -14,6 +15,8 @@ import av
 import numpy as np
 
 from stack.errors import UserError
+
+os.environ.setdefault("SVT_LOG", "1")  # SVT-AV1 prints its banner to stderr otherwise
 
 # codec name -> (encoder, pixel format, options). `lossless` keeps every pixel (H.264 in
 # RGB at qp 0: a training round trip gives the same frames); `h264` (4:2:0, plays in any
