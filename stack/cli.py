@@ -70,8 +70,8 @@ def _add_episode_args(p: argparse.ArgumentParser, *, robot_default: str | None) 
     p.add_argument(
         "--policy",
         default=None,
-        help="checkpoint path, 'scripted', a policy config name (core_tiny, dense_tiny) "
-        "or zenoh:ENDPOINT; default: the task's shipped checkpoint",
+        help="checkpoint path, 'scripted', a policy config name (core_tiny, dense_tiny), "
+        "zenoh:ENDPOINT or openpi:ws://HOST:PORT; default: the task's shipped checkpoint",
     )
     p.add_argument("--episodes", type=_positive_int, default=1, help="number of episodes")
     p.add_argument(
@@ -197,9 +197,22 @@ def _add_drill(p: argparse.ArgumentParser) -> None:
 def _add_serve_policy(p: argparse.ArgumentParser) -> None:
     p.add_argument("--policy", required=True, help="checkpoint path or policy config name")
     p.add_argument(
+        "--protocol",
+        choices=("zenoh", "openpi"),
+        default="zenoh",
+        help="zenoh (default; the stack's clients) or openpi (websocket + msgpack, for "
+        "openpi_client.WebsocketClientPolicy)",
+    )
+    p.add_argument(
         "--listen",
         default=None,
-        help="zenoh endpoint to listen on (default: configs/transport/default.yaml, loopback)",
+        help="zenoh endpoint to listen on (default: configs/transport/default.yaml, loopback); "
+        "with --protocol openpi HOST:PORT on loopback (default 127.0.0.1:8000)",
+    )
+    p.add_argument(
+        "--prompt",
+        default=None,
+        help="with --protocol openpi: the prompt for observations that send none",
     )
     p.add_argument("--name", default=None, help="the name it is served under (policy/{name}/)")
     p.add_argument("--transport", default="default", help="zenoh config (configs/transport)")

@@ -1,6 +1,7 @@
 """`stack bench transport`: a full observation to a policy in another process and its
 chunk back, transport only, over zenoh and, side by side, over openpi's websocket +
-msgpack protocol.
+msgpack protocol (the client and server of `--policy openpi:` and `stack serve-policy
+--protocol openpi`, so the openpi figure includes their frame transposes).
 
 The observation is what the stack sends: 3 RGB (uint8 224 x 224 x 3) and 3 depth
 (float32 224 x 224) frames, the 14-joint state and a prompt, about 1.05 MB. The served
@@ -82,11 +83,14 @@ def _zenoh_server(endpoint: str, ready: Any, stop: Any) -> None:
     server.close()
 
 
-def _websocket_server(ready: Any, stop: Any) -> None:
-    from stack.transport.msgpack_ws import WebsocketPolicyServer
+def _openpi_server(ready: Any, stop: Any) -> None:
+    """What `stack serve-policy --protocol openpi` runs, serving the echo."""
+    from stack.transport.messages import policy_meta
+    from stack.transport.openpi_client import SERVER
+    from stack.transport.openpi_server import OpenpiPolicyServer
 
     policy = EchoPolicy()
-    server = WebsocketPolicyServer(policy, metadata={"horizon": HORIZON})
+    server = OpenpiPolicyServer(policy, metadata={**policy_meta(policy, "echo"), "server": SERVER})
     ready.put(server.port)
     stop.wait()
     server.close()
@@ -120,14 +124,14 @@ def _time_trips(trips: dict, expected: np.ndarray, blocks: int, block: int,
 def run(blocks: int = BLOCKS, block: int = BLOCK, warmup: int = WARMUP) -> dict:
     """`stack bench transport --json`: p50/p99 of both protocols (ms), measured here."""
     from stack.transport.client import connect_policy
-    from stack.transport.msgpack_ws import WebsocketPolicyClient
+    from stack.transport.openpi_client import connect_openpi
 
     ctx = mp.get_context("spawn")
     ready, stop = ctx.Queue(), ctx.Event()
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
     procs = [
         ctx.Process(target=_zenoh_server, args=(endpoint, ready, stop), daemon=True),
-        ctx.Process(target=_websocket_server, args=(ready, stop), daemon=True),
+        ctx.Process(target=_openpi_server, args=(ready, stop), daemon=True),
     ]
     for p in procs:
         p.start()
@@ -135,17 +139,17 @@ def run(blocks: int = BLOCKS, block: int = BLOCK, warmup: int = WARMUP) -> dict:
         answers = [ready.get(timeout=60) for _ in procs]
         ws_port = next(a for a in answers if isinstance(a, int))
         remote = connect_policy(f"zenoh:{endpoint}/echo", timeout_s=2.0)
-        ws = WebsocketPolicyClient("127.0.0.1", ws_port)
+        ws = connect_openpi(f"openpi:ws://127.0.0.1:{ws_port}", timeout_s=2.0)
         obs = full_observation()
         expected = EchoPolicy().infer(obs)["actions"]
 
         def zenoh_trip() -> np.ndarray:
             return remote.infer(obs, z_mod=1, seed=0)["actions"]
 
-        def ws_trip() -> np.ndarray:
-            return ws.infer(obs)["actions"]
+        def openpi_trip() -> np.ndarray:
+            return ws.infer(obs, z_mod=1, seed=0)["actions"]
 
-        times = _time_trips({"zenoh": zenoh_trip, "websocket": ws_trip}, expected, blocks,
+        times = _time_trips({"zenoh": zenoh_trip, "openpi": openpi_trip}, expected, blocks,
                             block, warmup)
         remote.close()
         ws.close()
@@ -156,12 +160,12 @@ def run(blocks: int = BLOCKS, block: int = BLOCK, warmup: int = WARMUP) -> dict:
             if p.is_alive():
                 p.terminate()
     z50, z99 = _percentiles(times["zenoh"])
-    w50, w99 = _percentiles(times["websocket"])
-    return {
+    w50, w99 = _percentiles(times["openpi"])
+    return {  # each zenoh figure beside openpi's
         "round_trip_ms_p50": round(z50, 3),
+        "openpi_round_trip_ms_p50": round(w50, 3),
         "round_trip_ms_p99": round(z99, 3),
-        "websocket_round_trip_ms_p50": round(w50, 3),
-        "websocket_round_trip_ms_p99": round(w99, 3),
+        "openpi_round_trip_ms_p99": round(w99, 3),
         "payload_bytes": _payload_bytes(obs),
         "round_trips": len(times["zenoh"]),
         "goal_p50_ms": 1.0,

@@ -3,7 +3,8 @@
 The face (DESIGN.md section 8): `infer(obs, z_mod=1, seed=0, guide=None) -> {"actions":
 float32[H+1, 14], ...}` plus `horizon`, `cameras`, `image_size`, `supports_guidance`,
 `name`. Accepted specs: `scripted` (the twin's expert), a policy config name (random
-init, seeded), a checkpoint path, `zenoh:ENDPOINT` (a served policy); left out, the
+init, seeded), a checkpoint path, `zenoh:ENDPOINT` or `openpi:ws://HOST:PORT` (a served
+policy); left out, the
 task's default (its shipped checkpoint, or the scripted expert until one ships).
 """
 
@@ -18,6 +19,7 @@ from stack.paths import REPO_ROOT
 
 SCRIPTED = "scripted"
 REMOTE_PREFIX = "zenoh:"
+OPENPI_PREFIX = "openpi:"  # a policy served with openpi's protocol
 INFERENCE_THREADS = 1  # torch intra-op threads for a local policy (see load)
 
 
@@ -51,7 +53,7 @@ def choose(spec: str | None, task_default: str, task_name: str) -> PolicyChoice:
                         "name or zenoh:ENDPOINT (or leave it out for the task's default)")
     if spec == SCRIPTED:
         return PolicyChoice(SCRIPTED, "scripted", SCRIPTED)
-    if spec.startswith(REMOTE_PREFIX):
+    if spec.startswith((REMOTE_PREFIX, OPENPI_PREFIX)):
         return PolicyChoice(spec, "remote", spec)
     if spec.endswith((".yaml", ".yml")):  # a policy config file: an untrained model
         if not Path(spec).is_file():
@@ -77,7 +79,12 @@ def load(
         from stack.transport.session import load_config
 
         # The deadline is the transport config's request_timeout_s.
-        return connect_policy(choice.spec, cfg=load_config(transport))
+        cfg = load_config(transport)
+        if choice.spec.startswith(OPENPI_PREFIX):
+            from stack.transport.openpi_client import connect_openpi
+
+            return connect_openpi(choice.spec, cfg.request_timeout_s)
+        return connect_policy(choice.spec, cfg=cfg)
     import torch
 
     import policy as policy_pkg

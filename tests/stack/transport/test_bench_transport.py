@@ -8,8 +8,8 @@ from stack.bench import transport
 
 def test_bench_reports_both_protocols():
     out = transport.run(blocks=1, block=5, warmup=2)
-    for key in ("round_trip_ms_p50", "round_trip_ms_p99", "websocket_round_trip_ms_p50",
-                "websocket_round_trip_ms_p99"):
+    for key in ("round_trip_ms_p50", "round_trip_ms_p99", "openpi_round_trip_ms_p50",
+                "openpi_round_trip_ms_p99"):
         assert out[key] > 0
     assert out["round_trip_ms_p99"] >= out["round_trip_ms_p50"]
     assert out["payload_bytes"] == 3 * 224 * 224 * 3 + 3 * 224 * 224 * 4 + 14 * 4
