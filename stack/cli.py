@@ -124,6 +124,11 @@ def _add_eval(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--record", action="store_true", help="also write each episode's recording")
     p.add_argument("--out", default="runs", help="output folder for eval.json (default: runs/)")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="go on with the newest unfinished evaluation of the same settings in --out",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 

@@ -16,8 +16,22 @@ def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float,
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
-def mean_interval(values: list[float], z: float = 1.959964) -> tuple[float, float]:
-    """Normal-approximation 95% interval of a mean (the score's)."""
+# Student's t at 97.5% (a two-sided 95% interval) for 1..30 degrees of freedom; beyond,
+# the Cornish-Fisher expansion around the normal quantile (within 1e-3 of the table at 30).
+T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
+        2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+        2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
+
+
+def t975(df: int, z: float = 1.959964) -> float:
+    if df <= len(T975):
+        return T975[df - 1]
+    return z + (z**3 + z) / (4 * df) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * df**2)
+
+
+def mean_interval(values: list[float]) -> tuple[float, float]:
+    """95% interval of a mean (the score's) with Student's t: at the few episodes an
+    evaluation runs, the normal approximation's interval is too narrow (n = 5: by 30%)."""
     n = len(values)
     if n == 0:
         return (0.0, 0.0)
@@ -25,7 +39,7 @@ def mean_interval(values: list[float], z: float = 1.959964) -> tuple[float, floa
     if n == 1:
         return (m, m)
     var = sum((v - m) ** 2 for v in values) / (n - 1)
-    half = z * math.sqrt(var / n)
+    half = t975(n - 1) * math.sqrt(var / n)
     return (m - half, m + half)
 
 

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from stack.cli import main
-from stack.eval.stats import mean_interval, wilson_interval
+from stack.eval.stats import mean_interval, t975, wilson_interval
 
 Z = 1.959964
 SHORT = ["--set", "task.episode_s=0.5", "--set", "robot.twin.camera.width=64",
@@ -24,10 +24,13 @@ def test_wilson_interval_at_the_edges_and_the_middle():
     assert wilson_interval(0, 0) == (0.0, 1.0)  # no episodes: nothing is known
 
 
-def test_mean_interval_is_the_normal_approximation():
-    lo, hi = mean_interval([1.0, 2.0, 3.0])  # mean 2, sample std 1
-    assert (lo, hi) == pytest.approx((2 - Z / math.sqrt(3), 2 + Z / math.sqrt(3)))
+def test_mean_interval_is_students_t():
+    lo, hi = mean_interval([1.0, 2.0, 3.0])  # mean 2, sample std 1, t(2) = 4.303
+    assert (lo, hi) == pytest.approx((2 - 4.303 / math.sqrt(3), 2 + 4.303 / math.sqrt(3)))
     assert mean_interval([4.0]) == (4.0, 4.0)
+    assert t975(30) == pytest.approx(2.042, abs=1e-3)  # the table meets the expansion
+    assert t975(31) == pytest.approx(2.0395, abs=1e-3)  # the table value at 31
+    assert t975(10**6) == pytest.approx(Z, abs=1e-5)
 
 
 def test_eval_over_workers_reports_what_single_runs_give(tmp_path, capsys):
