@@ -110,12 +110,17 @@ def _evaluate(ctx: assemble.RunContext, kwargs: dict[str, Any], root: Path,
 
 
 def _pictures(report: dict[str, Any], folder: Path) -> None:
-    """eval.png and eval.rrd beside eval.json, as up to date as it is."""
+    """eval.png and eval.rrd beside eval.json, as up to date as it is. They only show
+    the report: a failure to draw them is said, and the evaluation goes on."""
     from stack.eval.plot import plot
     from stack.eval.rrd import write_rrd
 
-    plot([report], folder / "eval.png")
-    write_rrd([report], folder / "eval.rrd")
+    for name, draw in (("eval.png", plot), ("eval.rrd", write_rrd)):
+        try:
+            draw([report], folder / name)
+        except Exception as e:
+            print(f"stack eval: {folder / name} not written ({type(e).__name__}: {e}); "
+                  "eval.json has every row", file=sys.stderr)
 
 
 def _running(report: dict[str, Any]) -> str:

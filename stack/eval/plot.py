@@ -56,7 +56,8 @@ def _subgoals(ax: Any, reports: list[dict[str, Any]]) -> None:
             lo, hi = (100 * c for c in s["ci95"])
             x = j + (i - (len(reports) - 1) / 2) * width
             ax.bar(x, v, width=width * 0.9, alpha=0.8, label=label(r) if j == 0 else None)
-            ax.errorbar(x, v, yerr=[[v - lo], [hi - v]], fmt="none", ecolor="black", capsize=3)
+            err = [[max(0.0, v - lo)], [max(0.0, hi - v)]]  # an interval's rounding at 0 or 1
+            ax.errorbar(x, v, yerr=err, fmt="none", ecolor="black", capsize=3)
     ax.set_xticks(range(len(names)), names, rotation=20, fontsize=8)
     ax.set_ylim(0, 100)
     ax.set_ylabel("subgoal reached, % of episodes")

@@ -54,7 +54,9 @@ def test_the_plot_and_the_recording(tmp_path):
     rows = [ok_row(10, True, 100.0, str(tmp_path / "ep.rrd")), ok_row(11, False, 50.0),
             error_row(12, ValueError("boom"))]
     doc = report(SETTINGS, rows, 3.0)
-    png = plot([doc, {**doc, "depth": "off"}], tmp_path / "eval.png")
+    every = report(SETTINGS, [ok_row(s, True, 100.0) for s in range(4)], 1.0)  # CI hi 1 - eps
+    assert every["subgoal_rates"]["fold"]["ci95"][1] < 1.0
+    png = plot([doc, {**doc, "depth": "off"}, every], tmp_path / "eval.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     rec = Recording(write_rrd([doc], tmp_path / "eval.rrd"))
     base = "/eval/p__depth_on__no_faults"
