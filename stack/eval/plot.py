@@ -55,21 +55,24 @@ def _subgoals(ax: Any, reports: list[dict[str, Any]]) -> None:
             v = 100 * s["done"] / s["of"]
             lo, hi = (100 * c for c in s["ci95"])
             x = j + (i - (len(reports) - 1) / 2) * width
-            ax.bar(x, v, width=width * 0.9, alpha=0.8, label=label(r) if j == 0 else None)
+            ax.bar(x, v, width=width * 0.9, alpha=0.8, color=f"C{i}",
+                   label=label(r) if j == 0 else None)
             err = [[max(0.0, v - lo)], [max(0.0, hi - v)]]  # an interval's rounding at 0 or 1
             ax.errorbar(x, v, yerr=err, fmt="none", ecolor="black", capsize=3)
     ax.set_xticks(range(len(names)), names, rotation=20, fontsize=8)
     ax.set_ylim(0, 100)
     ax.set_ylabel("subgoal reached, % of episodes")
+    if len(reports) > 1:
+        ax.legend(fontsize=7, loc="lower right")
 
 
 def _episodes(ax: Any, reports: list[dict[str, Any]]) -> None:
-    for r in reports:
+    for i, r in enumerate(reports):
         rows = r["per_episode"]
         ok = [(e["seed"], e["score"]) for e in rows if "error" not in e and e["success"]]
         no = [(e["seed"], e["score"]) for e in rows if "error" not in e and not e["success"]]
         err = [e["seed"] for e in rows if "error" in e]
-        colour = ax._get_lines.get_next_color()
+        colour = f"C{i}"  # the row's colour in the subgoal panel too
         if ok:
             ax.scatter(*zip(*ok, strict=True), color=colour, label=label(r))
         if no:
