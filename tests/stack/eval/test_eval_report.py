@@ -95,8 +95,11 @@ def test_killed_after_some_episodes_then_resumed(tmp_path):
     argv = [sys.executable, "-m", "stack.cli", "eval", "--task", "pick_vegetables",
             "--policy", "scripted", "--episodes", "6", "--seed", "3", "--workers", "2",
             "--out", str(tmp_path), *SHORT]
+    # SIGINT as a terminal delivers it, even where this test runs with SIGINT ignored (a
+    # background job inherits that, and Python then never raises KeyboardInterrupt)
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline, kept = time.monotonic() + 120, []
     while time.monotonic() < deadline and not kept:
         for path in tmp_path.glob("eval_*/eval.json"):
