@@ -14,6 +14,7 @@ import pyarrow.parquet as pq
 import pytest
 import torch
 
+from stack.cli import main
 from stack.data.dataset import DatasetInfo, complete_episodes, load_episode
 from stack.data.lerobot.export import export_lerobot
 from stack.data.lerobot.reader import read_lerobot
@@ -121,26 +122,26 @@ def test_import_writes_a_demos_dataset(demos, export, tmp_path):
         assert x["meta"] == y["meta"] and all(np.array_equal(x[k], y[k]) for k in STREAMS)
 
 
-def test_bad_input_is_one_line_and_writes_nothing(demos, export, tmp_path):
-    def stack(*argv):
-        return subprocess.run([sys.executable, "-m", "stack.cli", *argv], capture_output=True,
-                              text=True)
+def test_bad_input_is_one_line_and_writes_nothing(demos, export, tmp_path, capsys):
+    def stack(*argv: str) -> tuple[int, str]:
+        code = main(list(argv))
+        return code, capsys.readouterr().err
 
-    run = stack("data", "export", str(demos), str(export))  # exists
-    assert run.returncode == 2 and "already exists" in run.stderr
+    code, err = stack("data", "export", str(demos), str(export))  # exists
+    assert code == 2 and "already exists" in err
     old = tmp_path / "v21"
     (old / "meta").mkdir(parents=True)
     (old / "meta/info.json").write_text(json.dumps({"codebase_version": "v2.1"}))
-    run = stack("data", "import", str(old), str(tmp_path / "x"))
-    assert run.returncode == 2 and "v2.1" in run.stderr and "Traceback" not in run.stderr
+    code, err = stack("data", "import", str(old), str(tmp_path / "x"))
+    assert code == 2 and "v2.1" in err and "convert" in err
     assert not (tmp_path / "x").exists() and not (tmp_path / "x.partial").exists()
     odd = tmp_path / "odd"
     shutil.copytree(demos, odd)
     info = json.loads((odd / "dataset.json").read_text())
     (odd / "dataset.json").write_text(json.dumps({**info, "stride": 3}))
-    run = stack("data", "export", str(odd), str(tmp_path / "y"))
-    assert run.returncode == 2 and "whole frames per second" in run.stderr
-    assert not (tmp_path / "y").exists()
+    code, err = stack("data", "export", str(odd), str(tmp_path / "y"))
+    assert code == 2 and "whole frames per second" in err
+    assert not (tmp_path / "y").exists() and not (tmp_path / "y.partial").exists()
 
 
 def test_a_foreign_dataset_letterboxes_to_the_policy(export, tmp_path):

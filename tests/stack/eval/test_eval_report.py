@@ -68,32 +68,12 @@ def test_the_plot_and_the_recording(tmp_path):
     assert not list(tmp_path.glob("*.partial*"))
 
 
-def test_an_episode_that_raises_is_its_error_row(tmp_path, monkeypatch, capsys):
-    from stack.setup import assemble
-
-    real = assemble.run_one
-
-    def run_one(ctx, seed, *a, **kw):  # an injected failure, in one episode of two
-        if seed == 4:
-            raise RuntimeError("injected failure")
-        return real(ctx, seed, *a, **kw)
-
-    monkeypatch.setattr(assemble, "run_one", run_one)
-    argv = ["eval", "--task", "pick_vegetables", "--policy", "scripted", "--episodes", "2",
-            "--seed", "3", "--workers", "1", "--out", str(tmp_path), "--json", *SHORT]
-    assert main(argv) == 0
-    doc = json.loads(capsys.readouterr().out)
-    assert doc["errors"] == 1 and doc["complete"] and doc["episodes"] == 2
-    assert doc["per_episode"][1] == error_row(4, RuntimeError("injected failure"))
-    (folder,) = tmp_path.glob("eval_*")
-    assert {p.name for p in folder.iterdir()} == {"eval.json", "eval.png", "eval.rrd"}
-
-
-def test_killed_after_some_episodes_then_resumed(tmp_path):
-    """Ctrl-C (SIGINT to the group, as a terminal sends it) while 6 episodes run on two
-    workers: eval.json keeps the finished rows; --resume runs only the others."""
+def test_killed_then_resumed_with_an_episode_that_raises(tmp_path, monkeypatch):
+    """Ctrl-C (SIGINT to the group, as a terminal sends it) while 4 episodes run on two
+    workers: eval.json keeps the finished rows; --resume runs only the others, and one of
+    them raising (a failure injected into its run) is its error row, not the end."""
     argv = [sys.executable, "-m", "stack.cli", "eval", "--task", "pick_vegetables",
-            "--policy", "scripted", "--episodes", "6", "--seed", "3", "--workers", "2",
+            "--policy", "scripted", "--episodes", "4", "--seed", "3", "--workers", "2",
             "--out", str(tmp_path), *SHORT]
     # SIGINT as a terminal delivers it, even where this test runs with SIGINT ignored (a
     # background job inherits that, and Python then never raises KeyboardInterrupt)
@@ -103,19 +83,33 @@ def test_killed_after_some_episodes_then_resumed(tmp_path):
     deadline, kept = time.monotonic() + 120, []
     while time.monotonic() < deadline and not kept:
         for path in tmp_path.glob("eval_*/eval.json"):
-            rows = json.loads(path.read_text())["per_episode"]
-            kept = rows if rows else []
+            kept = json.loads(path.read_text())["per_episode"]
         time.sleep(0.02)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "--resume runs the rest" in err, err
     (path,) = tmp_path.glob("eval_*/eval.json")
     before = json.loads(path.read_text())
-    assert 1 <= before["episodes"] < 6 and not before["complete"]
-    assert main([*argv[3:-len(SHORT)], *SHORT, "--resume", "--workers", "1"]) == 0
-    after = json.loads(path.read_text())
-    assert after["complete"] and [r["seed"] for r in after["per_episode"]] == list(range(3, 9))
+    assert 1 <= before["episodes"] < 4 and not before["complete"]
     done = {r["seed"]: r for r in before["per_episode"]}
+    failing = max(set(range(3, 7)) - set(done))
+
+    from stack.setup import assemble
+
+    real = assemble.run_one
+
+    def run_one(ctx, seed, *a, **kw):  # an injected failure, in one resumed episode
+        if seed == failing:
+            raise RuntimeError("injected failure")
+        return real(ctx, seed, *a, **kw)
+
+    monkeypatch.setattr(assemble, "run_one", run_one)
+    again = [*argv[3:-len(SHORT)], *SHORT, "--resume", "--workers", "1"]
+    assert main(again) == 0
+    after = json.loads(path.read_text())
+    assert after["complete"] and [r["seed"] for r in after["per_episode"]] == [3, 4, 5, 6]
     assert all(after["per_episode"][s - 3] == r for s, r in done.items())  # kept as they were
-    # nothing left to resume: one line, exit 2
-    assert main([*argv[3:-len(SHORT)], *SHORT, "--resume"]) == 2
+    assert after["errors"] == 1
+    assert after["per_episode"][failing - 3] == error_row(failing, RuntimeError("injected failure"))
+    assert {p.name for p in path.parent.iterdir()} == {"eval.json", "eval.png", "eval.rrd"}
+    assert main(again) == 2  # nothing left to resume: one line, exit 2
