@@ -15,6 +15,7 @@ import pytest
 import torch
 from openpi_client.websocket_client_policy import WebsocketClientPolicy
 
+from stack.cli import main
 from stack.errors import UserError
 from stack.setup import policies
 from stack.transport.client import PolicyTimeout, RemotePolicyError, connect_policy
@@ -143,14 +144,12 @@ def test_a_late_chunk_is_a_timeout_and_the_next_one_reconnects():
         assert server.stats["served"] == 3 and server.stats["rejected"] == 1
 
 
-def test_bad_addresses_are_one_line():
+def test_bad_addresses_are_one_line(capsys):
     port = free_port()  # nothing listens there
     with pytest.raises(UserError, match="no openpi policy server"):
         connect_openpi(f"openpi:ws://127.0.0.1:{port}", timeout_s=1.0)
     with pytest.raises(UserError, match="openpi:ws://HOST:PORT"):
         connect_openpi("openpi:127.0.0.1:8000")
-    run = subprocess.run([sys.executable, "-m", "stack.cli", "serve-policy", "--policy",
-                          "core_tiny", "--protocol", "openpi", "--listen", "0.0.0.0:8000"],
-                         capture_output=True, text=True, timeout=120)
-    assert run.returncode == 2 and "loopback only" in run.stderr
-    assert "Traceback" not in run.stderr
+    assert main(["serve-policy", "--policy", "core_tiny", "--protocol", "openpi",
+                 "--listen", "0.0.0.0:8000"]) == 2
+    assert "loopback only" in capsys.readouterr().err
