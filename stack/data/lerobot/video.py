@@ -113,18 +113,3 @@ class FrameCursor:
 
     def close(self) -> None:
         self.container.close()
-
-
-def read_frames(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Every frame of a file -> (uint8 [n, H, W, 3], timestamps s [n])."""
-    try:
-        with av.open(str(path)) as f:
-            frames, times = [], []
-            for frame in f.decode(video=0):
-                frames.append(frame.to_ndarray(format="rgb24"))
-                times.append(float(frame.pts * frame.time_base))
-    except (OSError, av.FFmpegError) as e:
-        raise UserError(f"video {path} cannot be decoded ({e}): re-export the dataset") from None
-    if not frames:
-        raise UserError(f"video {path} holds no frame: re-export the dataset")
-    return np.stack(frames), np.asarray(times)
