@@ -70,8 +70,8 @@ def _add_episode_args(p: argparse.ArgumentParser, *, robot_default: str | None) 
     p.add_argument(
         "--policy",
         default=None,
-        help="checkpoint path, 'scripted', a policy config name (core_tiny, dense_tiny) "
-        "or zenoh:ENDPOINT; default: the task's shipped checkpoint",
+        help="checkpoint path, 'scripted', a policy config name (core_tiny, dense_tiny), "
+        "zenoh:ENDPOINT or openpi:ws://HOST:PORT; default: the task's shipped checkpoint",
     )
     p.add_argument("--episodes", type=_positive_int, default=1, help="number of episodes")
     p.add_argument(
@@ -124,6 +124,11 @@ def _add_eval(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--record", action="store_true", help="also write each episode's recording")
     p.add_argument("--out", default="runs", help="output folder for eval.json (default: runs/)")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="go on with the newest unfinished evaluation of the same settings in --out",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
@@ -175,6 +180,12 @@ def _add_train(p: argparse.ArgumentParser) -> None:
     add_arguments(p)
 
 
+def _add_data(p: argparse.ArgumentParser) -> None:
+    from stack.commands.data import add_arguments
+
+    add_arguments(p)
+
+
 def _add_drill(p: argparse.ArgumentParser) -> None:
     p.add_argument("names", nargs="*", metavar="NAME", help="drills to run (configs/drills.yaml)")
     p.add_argument("--all", dest="all_", action="store_true", help="run the whole catalog")
@@ -191,9 +202,22 @@ def _add_drill(p: argparse.ArgumentParser) -> None:
 def _add_serve_policy(p: argparse.ArgumentParser) -> None:
     p.add_argument("--policy", required=True, help="checkpoint path or policy config name")
     p.add_argument(
+        "--protocol",
+        choices=("zenoh", "openpi"),
+        default="zenoh",
+        help="zenoh (default; the stack's clients) or openpi (websocket + msgpack, for "
+        "openpi_client.WebsocketClientPolicy)",
+    )
+    p.add_argument(
         "--listen",
         default=None,
-        help="zenoh endpoint to listen on (default: configs/transport/default.yaml, loopback)",
+        help="zenoh endpoint to listen on (default: configs/transport/default.yaml, loopback); "
+        "with --protocol openpi HOST:PORT on loopback (default 127.0.0.1:8000)",
+    )
+    p.add_argument(
+        "--prompt",
+        default=None,
+        help="with --protocol openpi: the prompt for observations that send none",
     )
     p.add_argument("--name", default=None, help="the name it is served under (policy/{name}/)")
     p.add_argument("--transport", default="default", help="zenoh config (configs/transport)")
@@ -228,6 +252,8 @@ COMMANDS: tuple[tuple[str, str, Callable[[argparse.ArgumentParser], None], str],
      "stack.commands.demos:demos_command"),
     ("train", "train CoRE-VLA (or the dense ablation) on demonstrations", _add_train,
      "stack.commands.train:train_command"),
+    ("data", "datasets in and out: LeRobot v3.0 export and import", _add_data,
+     "stack.commands.data:data_command"),
     ("drill", "run the sensor-fault drills: a pass/fail report", _add_drill,
      "stack.commands.drill:drill_command"),
     ("serve-policy", "serve a policy to robots over zenoh", _add_serve_policy,
