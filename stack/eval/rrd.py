@@ -16,6 +16,8 @@ from typing import Any
 
 import rerun as rr
 
+from stack.recorder import streams
+
 APPLICATION_ID = "core_vla_stack_eval"
 
 
@@ -66,5 +68,7 @@ def write_rrd(reports: list[dict[str, Any]], path: Path) -> Path:
             _episode(rec, f"/eval/{_variant(r)}", e)
     rec.flush(timeout_sec=5.0)
     rec.disconnect()  # the footer: a complete file
+    del rec
+    streams.release()  # rewritten after every episode: free each stream's threads
     os.replace(tmp, path)
     return path

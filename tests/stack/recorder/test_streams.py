@@ -29,3 +29,18 @@ def test_six_recordings_in_a_row_keep_the_thread_count(tmp_path):
     for i in (0, 5):
         back = Recording(tmp_path / f"e{i}.rrd")
         assert len(back.blueprints) == 1
+
+
+def test_eval_rrd_rewritten_after_every_episode_keeps_the_thread_count(tmp_path):
+    from stack.eval.rrd import write_rrd
+
+    row = {"seed": 1, "score": 100.0, "success": True, "subgoals": {"fold": True},
+           "end_reason": "success"}
+    report = {"policy": "p", "depth": "on", "faults": [], "episodes": 1, "errors": 0,
+              "success_rate": 1.0, "ci95": [0.2, 1.0], "mean_score": 100.0,
+              "score_ci95": [100.0, 100.0], "per_episode": [row]}
+    counts = []
+    for _ in range(5):
+        write_rrd([report], tmp_path / "eval.rrd")
+        counts.append(_threads())
+    assert counts[-1] <= counts[0], counts
