@@ -4,10 +4,10 @@ backend: twin
 control_hz: 50.0
 cameras: [cam_high, cam_left_wrist, cam_right_wrist]
 twin:
-  # s; the control period (0.02 s) must be a multiple of it. 4 ms: the fold's physics
-  # 1.3x faster per episode than 2 ms with the scripted experts and the shipped fold
-  # policy unchanged within their intervals (twin/README.md, "Physics step").
-  physics_dt: 0.004
+  # s; the control period (0.02 s) must be a multiple of it. 5 ms: the fold's physics
+  # 1.3x faster than 4 ms (and 4 ms than 2 ms) with the scripted experts and the shipped
+  # fold policy unchanged within their intervals (twin/README.md, "Physics step").
+  physics_dt: 0.005
   # Still objects (the cloth at rest, vegetables on the table) leave the physics until
   # something awake touches them: the fold's physics ~1.6x faster, the experts' success
   # unchanged within its intervals (twin/README.md, "Sleeping").

@@ -42,7 +42,7 @@ class DepthNoiseConfig:
 
 @dataclass
 class TwinConfig:
-    physics_dt: float = 0.004  # s; the control period must be a multiple of it
+    physics_dt: float = 0.005  # s; the control period must be a multiple of it
     sleep: bool = True  # still objects leave the physics until touched (MuJoCo's sleep)
     camera: CameraConfig = field(default_factory=CameraConfig)
     depth_noise: DepthNoiseConfig = field(default_factory=DepthNoiseConfig)
