@@ -119,17 +119,23 @@ class TwinBackend:
     # ---- the Robot interface ----------------------------------------------------------------
 
     def read(self) -> Observation:
-        w, d = self._require_world(), self.description
-        qpos = d.from_native(w.qpos14(), BACKEND)
-        gi = list(GRIPPER_INDEX)
-        qpos[gi] = np.clip(qpos[gi], 0.0, 1.0)  # contact can push a finger a hair past its stop
-        qvel = d.velocity_from_native(w.qvel14(), BACKEND)
+        w = self._require_world()
+        qpos, qvel = self.joints()
         frames = self.sensors.read(w.time)
         cams = {}
         for cam in self.cameras:
             rgb, rgb_t, depth, depth_t = frames.get(cam, (None, math.nan, None, math.nan))
             cams[cam] = CameraFrame(rgb, rgb_t, depth, depth_t)
         return Observation(stamp=w.time, qpos=qpos, qvel=qvel, cams=cams)
+
+    def joints(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint positions and velocities in stack units, without rendering a frame (the
+        emulated robot's servos read these at the bus rate)."""
+        w, d = self._require_world(), self.description
+        qpos = d.from_native(w.qpos14(), BACKEND)
+        gi = list(GRIPPER_INDEX)
+        qpos[gi] = np.clip(qpos[gi], 0.0, 1.0)  # contact can push a finger a hair past its stop
+        return qpos, d.velocity_from_native(w.qvel14(), BACKEND)
 
     def command(self, q: np.ndarray) -> None:
         """14 targets in stack units: checked, clipped to the ranges, grippers to metres."""

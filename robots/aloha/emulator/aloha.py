@@ -1,0 +1,236 @@
+"""The emulated ALOHA: four buses of emulated servos on pseudo-terminals, a physics behind
+the followers, and leaders that move as a teleoperator's hands would.
+
+Followers (vx300s): each joint's servos take goal positions from the wire; a physics loop
+drives the joint toward the master's goal while its torque is on (NaN otherwise: it stays)
+and writes present position, velocity and current back into master and shadow. Leaders
+(wx250s) report a scripted motion (e.g. the twin's expert) and are never driven.
+The loop also runs every servo's Bus Watchdog, so a stack that dies stops the arms.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from robots.aloha.description import JOINTS, SIDES
+from robots.aloha.drivers.control_table import RAD_PER_TICK
+from robots.aloha.drivers.layout import ArmLayout, load_layouts
+from robots.aloha.emulator.physics import Physics
+from robots.aloha.emulator.servo import Servo
+from robots.aloha.emulator.wire import PtyBus
+
+# ALOHA's udev names for its four U2D2 adapters
+PORT_NAMES = {
+    "follower_left": "ttyDXL_puppet_left",
+    "follower_right": "ttyDXL_puppet_right",
+    "leader_left": "ttyDXL_master_left",
+    "leader_right": "ttyDXL_master_right",
+}
+DRIVER = "robots.aloha.drivers.dynamixel:DynamixelAloha"
+
+
+@dataclass
+class Event:
+    t: float  # monotonic seconds
+    bus: str
+    text: str
+
+
+class EmulatedAloha:
+    def __init__(self, folder: Path | str, physics: Physics,
+                 leaders: Callable[[float], np.ndarray] | None = None,
+                 mount_offsets: float = 0.0, seed: int = 0, servo_file: str | None = None):
+        """`leaders(t)` gives the leaders' 14 joints (real units) at monotonic time t;
+        `mount_offsets` (rad) spreads each servo's horn angle at random, as assembly does,
+        so that an uncalibrated arm reads off."""
+        self.folder = Path(folder)
+        self.physics, self.leaders = physics, leaders
+        self.baud, layouts = load_layouts(servo_file)
+        self.servo_file = servo_file
+        rng = np.random.default_rng(seed)
+        self.layouts: dict[str, ArmLayout] = {}
+        self.buses: dict[str, PtyBus] = {}
+        for k, (name, port) in enumerate(PORT_NAMES.items()):
+            layout = layouts["vx300s" if name.startswith("follower") else "wx250s"]
+            servos = _servos(layout, rng, mount_offsets)
+            self.layouts[name] = layout
+            self.buses[name] = PtyBus(name, self.folder / port, servos, seed=seed + k)
+        self.events: list[Event] = []
+        self.loops = 0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._watchdog_seen: set[tuple[str, int]] = set()
+
+    # ---- life cycle ----------------------------------------------------------------------
+
+    def start(self) -> EmulatedAloha:
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self._sense(time.monotonic())  # the servos read the physics' state from the start
+        for bus in self.buses.values():
+            bus.start()
+        self._thread = threading.Thread(target=self._run, name="aloha-physics", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        for bus in self.buses.values():
+            bus.stop()
+
+    def __enter__(self) -> EmulatedAloha:
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    def port(self, bus: str) -> str:
+        return str(self.buses[bus].link)
+
+    def servo(self, bus: str, joint: str, shadow: bool = False) -> Servo:
+        j = self.layouts[bus].joints[JOINTS.index(joint)]
+        return self.buses[bus].servos[j.shadow if shadow else j.id]
+
+    def robot_config(self, calibration: str = "") -> dict:
+        """A robot config (configs/robots/ form) that runs the stack on these buses."""
+        args = {
+            "right": self.port("follower_right"),
+            "leader_left": self.port("leader_left"),
+            "leader_right": self.port("leader_right"),
+            "baud": self.baud,
+        }
+        if calibration:
+            args["calibration"] = calibration
+        if self.servo_file:
+            args["servo_file"] = str(self.servo_file)
+        return {
+            "backend": "real",
+            "control_hz": 50.0,
+            "cameras": [],
+            "real": {"driver": DRIVER, "device": self.port("follower_left"),
+                     "driver_args": args, "open_timeout_s": 10.0},
+        }
+
+    def write_config(self, path: Path | str, calibration: str = "") -> Path:
+        path = Path(path)
+        path.write_text("# written by `stack emulate`: the emulated ALOHA's buses\n"
+                        + yaml.safe_dump(self.robot_config(calibration), sort_keys=False))
+        return path
+
+    # ---- the loop --------------------------------------------------------------------------
+
+    def _run(self) -> None:
+        dt = self.physics.dt
+        next_t = time.monotonic()
+        while not self._stop.is_set():
+            now = time.monotonic()
+            self.physics.step(self._targets(now))
+            self._sense(now)
+            self.loops += 1
+            next_t += dt
+            delay = next_t - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            else:
+                next_t = time.monotonic()  # behind: do not try to catch up in a burst
+
+    def _targets(self, now: float) -> np.ndarray:
+        """The followers' goals (real units), NaN where no servo drives the joint."""
+        targets = np.full(14, np.nan)
+        for s, side in enumerate(SIDES):
+            bus = self.buses[f"follower_{side}"]
+            with bus.lock:
+                for j, joint in enumerate(self.layouts[bus.name].joints):
+                    master = bus.servos[joint.id]
+                    master.tick(now)
+                    if joint.shadow:
+                        bus.servos[joint.shadow].tick(now)
+                    self._note_watchdog(bus.name, master, joint.joint)
+                    goal = master.goal_shaft()
+                    if goal is not None:
+                        targets[7 * s + j] = (goal - master.mount_offset) / master.mount_sign
+        return targets
+
+    def _sense(self, now: float) -> None:
+        q, qd = self.physics.positions(), self.physics.velocities()
+        for s, side in enumerate(SIDES):
+            self._report(f"follower_{side}", q[7 * s:7 * s + 7], qd[7 * s:7 * s + 7])
+            if self.leaders is not None:
+                lq = np.asarray(self.leaders(now), dtype=np.float64)[7 * s:7 * s + 7]
+                self._report(f"leader_{side}", lq, np.zeros(7))
+                self._tick_all(f"leader_{side}", now)
+
+    def _report(self, name: str, q: np.ndarray, qd: np.ndarray) -> None:
+        bus = self.buses[name]
+        with bus.lock:
+            for j, joint in enumerate(self.layouts[name].joints):
+                for sid in (joint.id, joint.shadow):
+                    if sid is None:
+                        continue
+                    servo = bus.servos[sid]
+                    goal = servo.goal_shaft()
+                    shaft = servo.mount_sign * q[j] + servo.mount_offset
+                    # current: a stiff servo pushing on its error, capped by its mode's limit
+                    error = 0.0 if goal is None else goal - shaft
+                    current = float(np.clip(error * 20.0, -3.0, 3.0))
+                    cap = servo.goal_current_a()
+                    if cap is not None:
+                        current = float(np.clip(current, -cap, cap))
+                    servo.set_present(shaft, servo.mount_sign * qd[j], current)
+
+    def _tick_all(self, name: str, now: float) -> None:
+        bus = self.buses[name]
+        with bus.lock:
+            for servo in bus.servos.values():
+                servo.tick(now)
+                self._note_watchdog(name, servo, f"id {servo.id}")
+
+    def _note_watchdog(self, bus: str, servo: Servo, joint: str) -> None:
+        key = (bus, servo.id)
+        if servo.watchdog_fired_at is not None and key not in self._watchdog_seen:
+            self._watchdog_seen.add(key)
+            self.events.append(Event(servo.watchdog_fired_at, bus,
+                                     f"bus watchdog: {joint} (id {servo.id}) stopped and holds"))
+        elif servo.watchdog_fired_at is None:
+            self._watchdog_seen.discard(key)
+
+    # ---- status ----------------------------------------------------------------------------
+
+    def status(self) -> dict:
+        """Per bus: plugged, packets, and per joint torque, position (rad), hardware error."""
+        out = {}
+        for name, bus in self.buses.items():
+            with bus.lock:
+                joints = {}
+                for joint in self.layouts[name].joints:
+                    s = bus.servos[joint.id]
+                    joints[joint.joint] = {
+                        "torque": s.torque,
+                        "rad": round(s.get_present_rad(), 4),
+                        "hardware_error": s.hardware_error,
+                        "watchdog": s.watchdog_fired_at is not None,
+                    }
+            out[name] = {"plugged": bus.plugged, "packets": bus.stats.packets,
+                         "dropped": bus.stats.dropped, "corrupted": bus.stats.corrupted,
+                         "joints": joints}
+        return out
+
+
+def _servos(layout: ArmLayout, rng: np.random.Generator, spread: float) -> list[Servo]:
+    out = []
+    for joint in layout.joints:
+        for sid, sign in ((joint.id, 1.0), (joint.shadow, -1.0)):
+            if sid is None:
+                continue
+            # a horn is mounted on one of its spline's teeth: a whole number of ticks off
+            offset = round(rng.uniform(-spread, spread) / RAD_PER_TICK) * RAD_PER_TICK
+            out.append(Servo(sid, joint.model, mount_sign=sign, mount_offset=offset))
+    return out
