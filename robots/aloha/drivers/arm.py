@@ -55,7 +55,7 @@ class Arm:
         """Ping and check every servo, configure it (torque off first), torque on if driven."""
         self.bus.open()
         for i in self.ids:
-            model, alert = self.bus.ping(i)
+            model, alert = self._ping(i)
             want = self.layout.model_of(i)
             if ct.MODELS.get(model) != want:
                 raise DriverError(f"{self.name}: id {i} is model {model} "
@@ -71,6 +71,16 @@ class Arm:
         else:  # leaders are moved by hand: no torque, but the watchdog still watches
             for i in self.ids:
                 self._configure_ram(i)
+
+    def _ping(self, i: int, tries: int = 3) -> tuple[int, bool]:
+        """A ping may be lost on a noisy bus; a servo that misses three is not there."""
+        for k in range(tries):
+            try:
+                return self.bus.ping(i)
+            except DriverError:
+                if k == tries - 1 or not self.bus.is_open:
+                    raise
+        raise AssertionError("unreachable")
 
     def _configure_eeprom(self, i: int) -> None:
         b, gripper_id = self.bus, self.layout.joints[-1].id

@@ -8,12 +8,16 @@ unplugged) is closed and reopened by name on the next call, as udev names it aga
 from __future__ import annotations
 
 import contextlib
+import termios
 
 import dynamixel_sdk as sdk
 import serial
 
 from robots.aloha.driver import DriverError
 from robots.aloha.drivers import control_table as ct
+
+# what a serial port raises when its adapter is gone (termios.error is no OSError)
+PORT_ERRORS = (OSError, serial.SerialException, termios.error)
 
 
 class Bus:
@@ -35,7 +39,7 @@ class Bus:
         port = sdk.PortHandler(self.port)
         try:
             ok = port.openPort() and port.setBaudRate(self.baud)
-        except (OSError, serial.SerialException) as e:
+        except PORT_ERRORS as e:
             raise DriverError(f"{self.name}: cannot open {self.port}: {e}: check the "
                               "adapter's cable and udev name") from None
         if not ok:
@@ -45,7 +49,7 @@ class Bus:
     def close(self) -> None:
         port, self._port = self._port, None
         if port is not None:
-            with contextlib.suppress(OSError, serial.SerialException):
+            with contextlib.suppress(*PORT_ERRORS):
                 port.closePort()
 
     def _require(self) -> sdk.PortHandler:
@@ -59,7 +63,7 @@ class Bus:
         port = self._require()
         try:
             return fn(port, *args)
-        except (OSError, serial.SerialException) as e:
+        except PORT_ERRORS as e:
             self.close()
             raise DriverError(f"{self.name}: {what}: port {self.port} failed ({e}): "
                               "adapter unplugged?") from None

@@ -79,12 +79,13 @@ class DynamixelAloha:
 
     def read_joints(self) -> JointReading:
         self._steps += 1
+        reading = self._read(self.followers)  # may reopen a port that had failed
         reopened = sum(a.bus.reopened for a in self.followers)
         if self._steps % self.health_every == 0 or reopened != self._reopened:
             self._reopened = reopened  # after a replug the watchdogs have surely fired
             for arm in self.followers:
                 arm.check_health()
-        return self._read(self.followers)
+        return reading
 
     def read_leaders(self) -> JointReading:
         """The leaders' joints (real units, as the followers'): teleoperation's input."""
@@ -99,10 +100,16 @@ class DynamixelAloha:
         q = np.asarray(q, dtype=np.float64)
         if q.shape != (14,) or not np.all(np.isfinite(q)):
             raise DriverError("write_joints takes 14 finite joint values: nothing was sent")
-        for k, arm in enumerate(self.followers):
-            arm.write(q[7 * k:7 * k + 7])
-            if not arm.armed:
-                arm.arm_watchdog()
+        errors = []
+        for k, arm in enumerate(self.followers):  # one arm's failure must not starve the other
+            try:
+                arm.write(q[7 * k:7 * k + 7])
+                if not arm.armed:
+                    arm.arm_watchdog()
+            except DriverError as e:
+                errors.append(str(e))
+        if errors:
+            raise DriverError("; ".join(errors))
 
     def close(self) -> None:
         """Followers hold where they are (goal = present), torque left on: an arm that let

@@ -20,7 +20,7 @@ import numpy as np
 import yaml
 
 from robots.aloha.description import JOINTS, SIDES
-from robots.aloha.drivers.control_table import RAD_PER_TICK
+from robots.aloha.drivers.control_table import HW_OVERLOAD, RAD_PER_TICK
 from robots.aloha.drivers.layout import ArmLayout, load_layouts
 from robots.aloha.emulator.physics import Physics
 from robots.aloha.emulator.servo import Servo
@@ -33,6 +33,7 @@ PORT_NAMES = {
     "leader_left": "ttyDXL_master_left",
     "leader_right": "ttyDXL_master_right",
 }
+FIGHT_S = 0.3
 DRIVER = "robots.aloha.drivers.dynamixel:DynamixelAloha"
 
 
@@ -67,6 +68,7 @@ class EmulatedAloha:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._watchdog_seen: set[tuple[str, int]] = set()
+        self._fighting: dict[tuple[str, int], float] = {}  # (bus, shadow id) -> since
 
     # ---- life cycle ----------------------------------------------------------------------
 
@@ -154,10 +156,27 @@ class EmulatedAloha:
                     if joint.shadow:
                         bus.servos[joint.shadow].tick(now)
                     self._note_watchdog(bus.name, master, joint.joint)
-                    goal = master.goal_shaft()
+                    goal = master.goal_joint()
                     if goal is not None:
-                        targets[7 * s + j] = (goal - master.mount_offset) / master.mount_sign
+                        targets[7 * s + j] = goal
+                    if joint.shadow:
+                        self._fight(bus.name, master, bus.servos[joint.shadow], now)
         return targets
+
+    def _fight(self, bus: str, master: Servo, shadow: Servo, now: float) -> None:
+        """Master and shadow driven to different angles strain each other: held for
+        FIGHT_S, the shadow shuts down in overload, as a real pair would."""
+        a, b = master.goal_joint(), shadow.goal_joint()
+        key = (bus, shadow.id)
+        if a is None or b is None or abs(a - b) < 0.05:
+            self._fighting.pop(key, None)
+            return
+        since = self._fighting.setdefault(key, now)
+        if now - since > FIGHT_S:
+            shadow.fail(HW_OVERLOAD)
+            self._fighting.pop(key, None)
+            self.events.append(Event(now, bus, f"id {shadow.id} overload: fought its master "
+                                                f"id {master.id} for {FIGHT_S:g} s"))
 
     def _sense(self, now: float) -> None:
         q, qd = self.physics.positions(), self.physics.velocities()

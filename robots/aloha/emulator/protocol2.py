@@ -59,11 +59,12 @@ def stuff(body: bytes) -> bytes:
 
 
 def unstuff(body: bytes) -> bytes:
-    out = bytearray()
-    for b in body:
-        if b == 0xFD and out[-3:] == b"\xff\xff\xfd":
-            continue  # the stuffed FD after FF FF FD: drop it
-        out.append(b)
+    out, i = bytearray(), 0
+    while i < len(body):
+        out.append(body[i])
+        if body[i - 2:i + 2] == b"\xff\xff\xfd\xfd" and i >= 2:
+            i += 1  # the stuffed FD after FF FF FD: drop it
+        i += 1
     return bytes(out)
 
 

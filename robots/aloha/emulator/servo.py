@@ -98,6 +98,11 @@ class Servo:
         goal = self.get(ct.GOAL_POSITION) - self.get(ct.HOMING_OFFSET)
         return self._sign() * ct.radians(goal)
 
+    def goal_joint(self) -> float | None:
+        """The goal as the joint's angle (the servo's mounting undone), None if not driven."""
+        goal = self.goal_shaft()
+        return None if goal is None else (goal - self.mount_offset) / self.mount_sign
+
     def goal_current_a(self) -> float | None:
         """The current cap of current-based position mode (A), None in other modes."""
         if self.get(ct.OPERATING_MODE) != ct.CURRENT_BASED_POSITION_MODE:
