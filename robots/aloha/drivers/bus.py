@@ -20,11 +20,26 @@ from robots.aloha.drivers import control_table as ct
 PORT_ERRORS = (OSError, serial.SerialException, termios.error)
 
 
+class _Port(sdk.PortHandler):
+    """The SDK's port, with the adapter's latency timer as a setting: the SDK waits for a
+    reply 2 x 16 ms (an FTDI chip's default) plus the bytes' time. A U2D2 set to 1 ms
+    (ALOHA's udev rule) answers far sooner; a loaded computer may need longer."""
+
+    def __init__(self, name: str, latency_ms: float):
+        super().__init__(name)
+        self.latency_ms = latency_ms
+
+    def setPacketTimeout(self, packet_length):  # noqa: N802 (the SDK's name)
+        self.packet_start_time = self.getCurrentTime()
+        self.packet_timeout = self.tx_time_per_byte * packet_length + 2 * self.latency_ms + 2.0
+
+
 class Bus:
-    def __init__(self, name: str, port: str, baud: int):
+    def __init__(self, name: str, port: str, baud: int, latency_ms: float = 16.0):
         self.name, self.port, self.baud = name, port, baud
+        self.latency_ms = latency_ms
         self.packets = sdk.PacketHandler(2.0)
-        self._port: sdk.PortHandler | None = None
+        self._port: _Port | None = None
         self.reopened = 0  # times the port was opened again after a failure
 
     # ---- the port ------------------------------------------------------------------------
@@ -36,7 +51,7 @@ class Bus:
     def open(self) -> None:
         if self._port is not None:
             return
-        port = sdk.PortHandler(self.port)
+        port = _Port(self.port, self.latency_ms)
         try:
             ok = port.openPort() and port.setBaudRate(self.baud)
         except PORT_ERRORS as e:
@@ -52,7 +67,7 @@ class Bus:
             with contextlib.suppress(*PORT_ERRORS):
                 port.closePort()
 
-    def _require(self) -> sdk.PortHandler:
+    def _require(self) -> _Port:
         if self._port is None:
             self.open()
             self.reopened += 1

@@ -31,7 +31,7 @@ class DynamixelAloha:
     def __init__(self, device: str, right: str, leader_left: str = "", leader_right: str = "",
                  baud: int | None = None, calibration: str = "", servo_file: str = "",
                  watchdog_ms: float = 100.0, gripper_current_limit: int = 300,
-                 health_every: int = 10):
+                 health_every: int = 10, latency_ms: float = 16.0):
         if not device or not right:
             raise DriverError("DynamixelAloha needs device (left follower port) and right")
         file_baud, layouts = load_layouts(servo_file or None)
@@ -47,8 +47,9 @@ class DynamixelAloha:
         for name, port in ports.items():
             if port:
                 kind = "vx300s" if name.startswith("follower") else "wx250s"
-                self.arms[name] = Arm(name, Bus(name, port, baud), layouts[kind], cal[name],
-                                      gripper, settings, driven=name.startswith("follower"))
+                bus = Bus(name, port, baud, latency_ms)
+                self.arms[name] = Arm(name, bus, layouts[kind], cal[name], gripper, settings,
+                                      driven=name.startswith("follower"))
         self.followers = [self.arms["follower_left"], self.arms["follower_right"]]
         self.leaders = [a for n, a in self.arms.items() if n.startswith("leader")]
         self.health_every = max(1, int(health_every))

@@ -119,10 +119,11 @@ class Servo:
     def tick(self, now: float) -> None:
         """The Bus Watchdog: torque on and no instruction for longer than its setting: stop."""
         wd = self.get(ct.BUS_WATCHDOG)
-        if wd > 0 and self.torque and now - self.last_heard > wd * ct.WATCHDOG_UNIT_S:
+        limit = wd * ct.WATCHDOG_UNIT_S
+        if wd > 0 and self.torque and now - self.last_heard > limit:
             self._set(ct.GOAL_POSITION, self.get(ct.PRESENT_POSITION))  # stop, and hold
             self._set(ct.BUS_WATCHDOG, -1)
-            self.watchdog_fired_at = now
+            self.watchdog_fired_at = self.last_heard + limit
 
     # ---- instructions --------------------------------------------------------------------
 

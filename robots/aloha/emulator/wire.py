@@ -140,7 +140,8 @@ class PtyBus:
         s = self.servos.get(servo_id)
         if s is None or servo_id in self.faults.silent or now < s.deaf_until:
             return None
-        s.last_heard = now
+        s.tick(now)  # a watchdog that ran out before this packet fires, however late the
+        s.last_heard = now  # physics loop (which also runs it) is to notice
         return s
 
     def _handle(self, packet: p2.Packet, now: float) -> list[bytes]:

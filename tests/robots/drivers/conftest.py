@@ -16,9 +16,13 @@ def emu(tmp_path):
     robot.stop()
 
 
+# The emulator shares two busy cores with the test: give a reply 2 x 50 ms, not 2 x 16 ms.
+LATENCY_MS = 50.0
+
+
 def make_driver(emu, **kw) -> DynamixelAloha:
     args = emu.robot_config()["real"]["driver_args"]
-    args.update(kw)
+    args.update({"latency_ms": LATENCY_MS, **kw})
     return DynamixelAloha(device=emu.port("follower_left"), **args)
 
 

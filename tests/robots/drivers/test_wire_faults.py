@@ -105,6 +105,7 @@ def test_a_servo_that_keeps_failing_is_reported_not_rebooted_forever(emu, driver
 def test_an_unplugged_adapter_fails_clearly_and_recovers_when_plugged_back(emu, driver):
     q = driver.read_joints().positions
     driver.write_joints(q)  # arms the watchdog
+    settle(driver)
     bus = emu.buses["follower_right"]
     bus.unplug()
     with pytest.raises(DriverError, match="follower_right: .*adapter unplugged"):
@@ -119,16 +120,16 @@ def test_an_unplugged_adapter_fails_clearly_and_recovers_when_plugged_back(emu, 
     bus.plug()
     with pytest.raises(DriverError, match="follower_right: .*watchdog had stopped it: re-armed"):
         driver.read_joints()
-    np.testing.assert_array_equal(driver.read_joints().positions, q)
-    driver.write_joints(q)
-    settle(driver)
+    # re-armed by acknowledged writes, goals unlocked and set where each servo stands
     assert all(s.get(ct.BUS_WATCHDOG) > 0 for s in bus.servos.values())
+    assert all(s.get(ct.GOAL_POSITION) == s.get(ct.PRESENT_POSITION) for s in bus.servos.values())
+    np.testing.assert_array_equal(driver.read_joints().positions, q)
 
 
 DRIVE = """
 import sys, time, numpy as np
 from robots.aloha.drivers.dynamixel import DynamixelAloha
-d = DynamixelAloha(device=sys.argv[1], right=sys.argv[2])
+d = DynamixelAloha(device=sys.argv[1], right=sys.argv[2], latency_ms=50)
 d.open()
 q0 = d.read_joints().positions
 t0 = time.monotonic()
