@@ -210,6 +210,28 @@ def _add_review(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port", type=_positive_int, default=9090, help="web viewer port (with --web)")
 
 
+def _add_emulate(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--task", required=True, help="task of the twin behind the followers")
+    p.add_argument("--write-config", required=True, metavar="PATH.yaml",
+                   help="write a robot config here for `stack run --robot PATH.yaml`")
+    p.add_argument("--physics", choices=("twin", "servo"), default="twin",
+                   help="the MuJoCo twin (default) or the servos' own response (fast)")
+    p.add_argument("--seed", type=_seed, default=0, help="the twin's and the faults' seed")
+    p.add_argument("--dir", default=None, help="where the buses' pty names go (default: a "
+                   "new temporary folder)")
+    p.add_argument("--fault", action="append", default=[], metavar="SPEC",
+                   help="a wire fault, timed from the stack's first packet: "
+                   "bus:ARM:drop=P@a-b, bus:ARM:corrupt=P@a-b, bus:ARM:unplug@a-b, "
+                   "servo:ARM:ID:silent@a-b, servo:ARM:ID:overload@a (repeatable)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="stop after S seconds (default: serve until stopped)")
+
+
+def _add_calibrate(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", required=True, help="robot config (a Dynamixel ALOHA) or YAML path")
+    add_overrides(p, "a robot-config key")
+
+
 def _add_bench(p: argparse.ArgumentParser) -> None:
     from stack.commands.bench import SUBJECTS
 
@@ -237,6 +259,10 @@ COMMANDS: tuple[tuple[str, str, Callable[[argparse.ArgumentParser], None], str],
     ("review", "open a recording in the Rerun viewer with the stack's layout", _add_review,
      "stack.commands.review:review_command"),
     ("bench", "measured performance figures", _add_bench, "stack.commands.bench:bench_command"),
+    ("calibrate", "homing offsets of a Dynamixel ALOHA resting in its home pose",
+     _add_calibrate, "stack.commands.calibrate:calibrate_command"),
+    ("emulate", "an emulated ALOHA on pseudo-terminals, for stack run --robot", _add_emulate,
+     "stack.commands.emulate:emulate_command"),
 )
 
 

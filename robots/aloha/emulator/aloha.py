@@ -22,6 +22,7 @@ import yaml
 from robots.aloha.description import JOINTS, SIDES
 from robots.aloha.drivers.control_table import HW_OVERLOAD, RAD_PER_TICK
 from robots.aloha.drivers.layout import ArmLayout, load_layouts
+from robots.aloha.emulator.faults import FaultPlan, parse_fault
 from robots.aloha.emulator.physics import Physics
 from robots.aloha.emulator.servo import Servo
 from robots.aloha.emulator.wire import PtyBus
@@ -47,7 +48,8 @@ class Event:
 class EmulatedAloha:
     def __init__(self, folder: Path | str, physics: Physics,
                  leaders: Callable[[float], np.ndarray] | None = None,
-                 mount_offsets: float = 0.0, seed: int = 0, servo_file: str | None = None):
+                 mount_offsets: float = 0.0, seed: int = 0, servo_file: str | None = None,
+                 faults: list[str] = ()):
         """`leaders(t)` gives the leaders' 14 joints (real units) at monotonic time t;
         `mount_offsets` (rad) spreads each servo's horn angle at random, as assembly does,
         so that an uncalibrated arm reads off."""
@@ -63,6 +65,7 @@ class EmulatedAloha:
             servos = _servos(layout, rng, mount_offsets)
             self.layouts[name] = layout
             self.buses[name] = PtyBus(name, self.folder / port, servos, seed=seed + k)
+        self.plan = FaultPlan([parse_fault(f, tuple(PORT_NAMES)) for f in faults], self.buses)
         self.events: list[Event] = []
         self.loops = 0
         self._stop = threading.Event()
@@ -121,8 +124,11 @@ class EmulatedAloha:
                      "driver_args": args, "open_timeout_s": 10.0},
         }
 
-    def write_config(self, path: Path | str, calibration: str = "") -> Path:
+    def write_config(self, path: Path | str, calibration: str | None = None) -> Path:
+        """The robot config at `path`; its calibration file beside it (`stack calibrate`)."""
         path = Path(path)
+        if calibration is None:
+            calibration = str(path.with_suffix(".calibration.yaml").resolve())
         path.write_text("# written by `stack emulate`: the emulated ALOHA's buses\n"
                         + yaml.safe_dump(self.robot_config(calibration), sort_keys=False))
         return path
@@ -134,6 +140,7 @@ class EmulatedAloha:
         next_t = time.monotonic()
         while not self._stop.is_set():
             now = time.monotonic()
+            self._run_faults(now)
             self.physics.step(self._targets(now))
             self._sense(now)
             self.loops += 1
@@ -144,23 +151,34 @@ class EmulatedAloha:
             else:
                 next_t = time.monotonic()  # behind: do not try to catch up in a burst
 
+    def _run_faults(self, now: float) -> None:
+        first = self.first_packet_at
+        if first is not None and self.plan.faults:
+            for line in self.plan.update(now - first):
+                self.events.append(Event(now, "faults", line))
+
+    @property
+    def first_packet_at(self) -> float | None:
+        """When the stack first spoke to a follower: the fault plan's time zero."""
+        times = [self.buses[f"follower_{s}"].stats.first_packet_at for s in SIDES]
+        times = [t for t in times if t is not None]
+        return min(times) if times else None
+
     def _targets(self, now: float) -> np.ndarray:
         """The followers' goals (real units), NaN where no servo drives the joint."""
         targets = np.full(14, np.nan)
         for s, side in enumerate(SIDES):
             bus = self.buses[f"follower_{side}"]
             with bus.lock:
+                for servo in bus.servos.values():
+                    servo.tick(now)
+                self._note_watchdog(bus)
                 for j, joint in enumerate(self.layouts[bus.name].joints):
-                    master = bus.servos[joint.id]
-                    master.tick(now)
-                    if joint.shadow:
-                        bus.servos[joint.shadow].tick(now)
-                    self._note_watchdog(bus.name, master, joint.joint)
-                    goal = master.goal_joint()
+                    goal = bus.servos[joint.id].goal_joint()
                     if goal is not None:
                         targets[7 * s + j] = goal
                     if joint.shadow:
-                        self._fight(bus.name, master, bus.servos[joint.shadow], now)
+                        self._fight(bus.name, bus.servos[joint.id], bus.servos[joint.shadow], now)
         return targets
 
     def _fight(self, bus: str, master: Servo, shadow: Servo, now: float) -> None:
@@ -210,16 +228,20 @@ class EmulatedAloha:
         with bus.lock:
             for servo in bus.servos.values():
                 servo.tick(now)
-                self._note_watchdog(name, servo, f"id {servo.id}")
+            self._note_watchdog(bus)
 
-    def _note_watchdog(self, bus: str, servo: Servo, joint: str) -> None:
-        key = (bus, servo.id)
-        if servo.watchdog_fired_at is not None and key not in self._watchdog_seen:
-            self._watchdog_seen.add(key)
-            self.events.append(Event(servo.watchdog_fired_at, bus,
-                                     f"bus watchdog: {joint} (id {servo.id}) stopped and holds"))
-        elif servo.watchdog_fired_at is None:
-            self._watchdog_seen.discard(key)
+    def _note_watchdog(self, bus: PtyBus) -> None:
+        """One event per bus whose watchdog stopped servos since the last look."""
+        fired = [s for s in bus.servos.values() if s.watchdog_fired_at is not None]
+        new = [s for s in fired if (bus.name, s.id) not in self._watchdog_seen]
+        self._watchdog_seen -= {(bus.name, s.id) for s in bus.servos.values()
+                                if s.watchdog_fired_at is None}
+        if new:
+            self._watchdog_seen |= {(bus.name, s.id) for s in new}
+            names = {j.id: j.joint for j in self.layouts[bus.name].joints}
+            what = ", ".join(names.get(s.id, f"id {s.id} (shadow)") for s in new)
+            self.events.append(Event(min(s.watchdog_fired_at for s in new), bus.name,
+                                     f"bus watchdog: stopped and holding: {what}"))
 
     # ---- status ----------------------------------------------------------------------------
 

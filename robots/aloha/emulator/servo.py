@@ -82,7 +82,7 @@ class Servo:
     # ---- the physics' side -------------------------------------------------------------
 
     def set_present(self, shaft: float, velocity: float, current_a: float) -> None:
-        self.shaft = shaft
+        self.shaft, self._velocity, self._current = shaft, velocity, current_a
         s, offset = self._sign(), self.get(ct.HOMING_OFFSET)
         self._set(ct.PRESENT_POSITION, ct.ticks(s * shaft) + offset)
         self._set(ct.PRESENT_VELOCITY, round(s * velocity / ct.VELOCITY_UNIT_RAD_S))
@@ -155,6 +155,8 @@ class Servo:
             self._set(item, value)
             if item == ct.BUS_WATCHDOG and value == 0:
                 self.watchdog_fired_at = None
+        if {ct.DRIVE_MODE, ct.HOMING_OFFSET} & set(values):  # the frame of every reading
+            self.set_present(self.shaft, self._velocity, self._current)
         return 0
 
     def reboot(self, now: float) -> bytes:

@@ -44,6 +44,7 @@ class WireStats:
     crc_errors: int = 0
     bytes_in: int = 0
     bytes_out: int = 0
+    first_packet_at: float | None = None  # monotonic s: when a controller first spoke
 
 
 class PtyBus:
@@ -118,6 +119,8 @@ class PtyBus:
 
     def _answer(self, fd: int, packet: p2.Packet) -> None:
         self.stats.packets += 1
+        if self.stats.first_packet_at is None:
+            self.stats.first_packet_at = time.monotonic()
         if self.faults.drop and self.faults.rng.random() < self.faults.drop:
             self.stats.dropped += 1
             return

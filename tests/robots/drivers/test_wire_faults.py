@@ -164,4 +164,5 @@ def test_kill_9_of_the_driving_process_stops_the_arms_within_the_watchdog(tmp_pa
         stopped = waist.get_present_rad()
         time.sleep(0.1)
         assert waist.get_present_rad() == stopped and waist.torque  # holds, torque on
-        assert any("bus watchdog: waist" in e.text for e in emu.events)
+        assert any(e.bus == "follower_left" and "bus watchdog: stopped and holding: waist"
+                   in e.text for e in emu.events)

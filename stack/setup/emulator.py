@@ -1,0 +1,47 @@
+"""An emulated ALOHA (robots/aloha/emulator) from the stack's configs: its physics the twin
+of a task (as `stack run --robot aloha_twin` builds it) or the servos' own response, its
+leaders replaying the twin's scripted expert as a teleoperator's hands would."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from robots.aloha.emulator.aloha import EmulatedAloha
+from robots.aloha.emulator.physics import REAL, ServoPhysics, TwinPhysics
+from stack.errors import UserError
+from stack.setup.robots import make_backend
+from stack.setup.run_config import load_run_config
+
+
+def make_emulator(task: str, folder: Path, *, physics: str = "twin", seed: int = 0,
+                  faults: list[str] = ()) -> tuple[EmulatedAloha, object | None]:
+    """(the emulated robot, not started; the twin behind it or None)."""
+    cfg = load_run_config("aloha_twin", task)
+    twin, leaders = None, None
+    if physics == "twin":
+        cfg.robot.twin.camera.depth = False  # the servos need joints, not frames
+        twin = make_backend(cfg.robot, cfg.task, seed=seed)
+        twin.connect()
+        world_physics = TwinPhysics(twin, dt=1.0 / cfg.robot.control_hz)
+        leaders = _expert_leaders(twin)
+    else:
+        world_physics = ServoPhysics()
+    try:
+        emu = EmulatedAloha(folder, world_physics, leaders=leaders, seed=seed, faults=faults)
+    except ValueError as e:
+        raise UserError(f"stack emulate: {e}") from None
+    return emu, twin
+
+
+def _expert_leaders(twin):
+    """The leaders at each instant: the twin expert's next target, in real units."""
+    expert = twin.scripted_policy()
+    d = twin.description
+
+    def leaders(_t: float) -> np.ndarray:
+        a = expert.infer({}, z_mod=1)["actions"][0].astype(np.float64)
+        return d.to_native(a, REAL)
+
+    return leaders
