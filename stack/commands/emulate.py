@@ -8,6 +8,7 @@ SIGUSR1 (one JSON line), and stops cleanly on Ctrl-C or SIGTERM.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import signal
 import tempfile
@@ -25,11 +26,12 @@ def emulate_command(args: argparse.Namespace) -> int:
         raise UserError(f"--write-config {out}: give a .yaml path (stack run --robot takes it)")
     folder = Path(args.dir) if args.dir else Path(tempfile.mkdtemp(prefix="aloha-emu-"))
     emu, twin = make_emulator(args.task, folder, physics=args.physics, seed=args.seed,
-                              faults=args.fault)
-    stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+                              faults=args.fault, camera_hz=args.camera_hz,
+                              camera_size=args.camera_size)
+    signal.signal(signal.SIGTERM, lambda *_: emu.request_stop())
     signal.signal(signal.SIGUSR1, lambda *_: print(json.dumps(emu.status()), flush=True))
-    with emu:
+    printer = threading.Thread(target=_print_events, args=(emu,), daemon=True)
+    with emu.start(loop=False):  # the physics runs here: the twin's renderer was made here
         try:
             emu.write_config(out)
         except OSError as e:
@@ -37,26 +39,27 @@ def emulate_command(args: argparse.Namespace) -> int:
         print(f"emulated ALOHA ({args.physics} physics, task {args.task}): buses in {folder}; "
               f"robot config {out}: run `stack run --robot {out} --task {args.task}`",
               flush=True)
-        _serve(emu, stop, args.duration)
+        printer.start()
+        with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C: stop cleanly
+            emu.run(args.duration)
+    printer.join(timeout=1.0)
     if twin is not None:
         twin.close()
     print(f"stopped: {json.dumps(_summary(emu))}", flush=True)
     return 0
 
 
-def _serve(emu, stop: threading.Event, duration: float | None) -> None:
+def _print_events(emu) -> None:
+    """Each bus event as it happens (watchdog stops, faults), until the emulator stops."""
     shown, t0 = 0, time.monotonic()
-    try:
-        while not stop.wait(0.05):
-            for e in emu.events[shown:]:
-                print(f"[{e.t - t0:8.3f} s] {e.bus}: {e.text}", flush=True)
-            shown = len(emu.events)
-            if duration is not None and time.monotonic() - t0 >= duration:
-                break
-    except KeyboardInterrupt:
-        pass
-    for e in emu.events[shown:]:
-        print(f"[{e.t - t0:8.3f} s] {e.bus}: {e.text}", flush=True)
+    while True:
+        done = emu.stopped
+        for e in emu.events[shown:]:
+            print(f"[{e.t - t0:8.3f} s] {e.bus}: {e.text}", flush=True)
+        shown = len(emu.events)
+        if done:
+            return
+        time.sleep(0.05)
 
 
 def _summary(emu) -> dict:

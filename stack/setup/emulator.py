@@ -16,23 +16,39 @@ from stack.setup.run_config import load_run_config
 
 
 def make_emulator(task: str, folder: Path, *, physics: str = "twin", seed: int = 0,
-                  faults: list[str] = ()) -> tuple[EmulatedAloha, object | None]:
-    """(the emulated robot, not started; the twin behind it or None)."""
+                  faults: list[str] = (), camera_hz: float = 10.0, camera_size: int = 96
+                  ) -> tuple[EmulatedAloha, object | None]:
+    """(the emulated robot, not started; the twin behind it or None). With the twin and
+    camera_hz > 0, its cameras (RGB; no depth camera on the emulated robot) are served."""
     cfg = load_run_config("aloha_twin", task)
-    twin, leaders = None, None
+    twin, leaders, frames = None, None, None
     if physics == "twin":
-        cfg.robot.twin.camera.depth = False  # the servos need joints, not frames
+        cfg.robot.twin.camera.depth = False
+        cfg.robot.twin.camera.rate_hz = max(camera_hz, 1.0)
+        # rendering shares the emulator's loop with the physics: small frames keep it on
+        # time (the shipped policies see 96 x 96 anyway)
+        cfg.robot.twin.camera.width = cfg.robot.twin.camera.height = camera_size
         twin = make_backend(cfg.robot, cfg.task, seed=seed)
         twin.connect()
         world_physics = TwinPhysics(twin, dt=1.0 / cfg.robot.control_hz)
         leaders = _expert_leaders(twin)
+        frames = _frames(twin) if camera_hz > 0 else None
     else:
         world_physics = ServoPhysics()
     try:
-        emu = EmulatedAloha(folder, world_physics, leaders=leaders, seed=seed, faults=faults)
+        emu = EmulatedAloha(folder, world_physics, leaders=leaders, seed=seed, faults=faults,
+                            cameras=frames, camera_hz=max(camera_hz, 1e-3),
+                            camera_names=tuple(cfg.robot.cameras))
     except ValueError as e:
         raise UserError(f"stack emulate: {e}") from None
     return emu, twin
+
+
+def _frames(twin):
+    def frames() -> dict[str, np.ndarray]:
+        return {c: f.rgb for c, f in twin.read().cams.items() if f.rgb is not None}
+
+    return frames
 
 
 def _expert_leaders(twin):

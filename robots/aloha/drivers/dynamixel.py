@@ -22,6 +22,7 @@ from robots.aloha.driver import CameraReading, DriverError, JointReading
 from robots.aloha.drivers.arm import Arm, ArmSettings
 from robots.aloha.drivers.bus import Bus
 from robots.aloha.drivers.calibration import load_calibration
+from robots.aloha.drivers.camera import OpenCVCamera
 from robots.aloha.drivers.layout import load_layouts
 
 RANGE_MARGIN = 0.05  # rad: a joint resting on its stop may read a hair past its range
@@ -31,7 +32,9 @@ class DynamixelAloha:
     def __init__(self, device: str, right: str, leader_left: str = "", leader_right: str = "",
                  baud: int | None = None, calibration: str = "", servo_file: str = "",
                  watchdog_ms: float = 100.0, gripper_current_limit: int = 300,
-                 health_every: int = 10, latency_ms: float = 16.0):
+                 health_every: int = 10, latency_ms: float = 16.0,
+                 cameras: dict[str, str | int] | None = None,
+                 camera_size: list[int] | None = None, camera_open_s: float = 5.0):
         if not device or not right:
             raise DriverError("DynamixelAloha needs device (left follower port) and right")
         file_baud, layouts = load_layouts(servo_file or None)
@@ -52,6 +55,9 @@ class DynamixelAloha:
                                       driven=name.startswith("follower"))
         self.followers = [self.arms["follower_left"], self.arms["follower_right"]]
         self.leaders = [a for n, a in self.arms.items() if n.startswith("leader")]
+        self.cameras = {name: OpenCVCamera(src, size=tuple(camera_size) if camera_size else None)
+                        for name, src in (cameras or {}).items()}
+        self.camera_open_s = camera_open_s
         self.health_every = max(1, int(health_every))
         self._steps = 0
         self._reopened = 0
@@ -59,8 +65,15 @@ class DynamixelAloha:
     # ---- the Driver boundary ----------------------------------------------------------------
 
     def open(self) -> None:
-        for arm in self.arms.values():
-            arm.open()
+        for cam in self.cameras.values():
+            cam.start()
+        try:
+            for arm in self.arms.values():
+                arm.open()
+            self._wait_for_frames()
+        except DriverError:
+            self._stop_cameras()  # the backend does not close what did not open
+            raise
         self._check_ranges(self._read(self.followers).positions, "follower")
         if len(self.leaders) == 2:
             self._check_ranges(self._read(self.leaders).positions, "leader")
@@ -94,8 +107,19 @@ class DynamixelAloha:
             raise DriverError("no leader arms configured: set leader_left and leader_right")
         return self._read(self.leaders)
 
+    def _wait_for_frames(self) -> None:
+        deadline = time.monotonic() + self.camera_open_s
+        for name, cam in self.cameras.items():
+            while cam.latest() is None:
+                if time.monotonic() > deadline:
+                    raise DriverError(f"camera {name} ({cam.source}) gave no frame within "
+                                      f"{self.camera_open_s:g} s: check its cable and source")
+                time.sleep(0.01)
+
     def read_camera(self, name: str) -> CameraReading | None:
-        return None  # cameras are not on the Dynamixel buses
+        cam = self.cameras.get(name)
+        got = cam.latest() if cam is not None else None
+        return None if got is None else CameraReading(got[0], got[1])
 
     def write_joints(self, q: np.ndarray) -> None:
         q = np.asarray(q, dtype=np.float64)
@@ -124,6 +148,11 @@ class DynamixelAloha:
                 pass
         for arm in self.arms.values():
             arm.bus.close()
+        self._stop_cameras()
+
+    def _stop_cameras(self) -> None:
+        for cam in self.cameras.values():
+            cam.stop()
 
     def torque_off(self) -> None:
         """Every arm limp, tip to base (support the arms first: they fall)."""

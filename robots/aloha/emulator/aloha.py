@@ -10,6 +10,7 @@ The loop also runs every servo's Bus Watchdog, so a stack that dies stops the ar
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -22,6 +23,7 @@ import yaml
 from robots.aloha.description import JOINTS, SIDES
 from robots.aloha.drivers.control_table import HW_OVERLOAD, RAD_PER_TICK
 from robots.aloha.drivers.layout import ArmLayout, load_layouts
+from robots.aloha.emulator.cameras import MjpegServer
 from robots.aloha.emulator.faults import FaultPlan, parse_fault
 from robots.aloha.emulator.physics import Physics
 from robots.aloha.emulator.servo import Servo
@@ -49,7 +51,10 @@ class EmulatedAloha:
     def __init__(self, folder: Path | str, physics: Physics,
                  leaders: Callable[[float], np.ndarray] | None = None,
                  mount_offsets: float = 0.0, seed: int = 0, servo_file: str | None = None,
-                 faults: list[str] = ()):
+                 faults: list[str] = (),
+                 cameras: Callable[[], dict[str, np.ndarray]] | None = None,
+                 camera_hz: float = 10.0, camera_names: tuple[str, ...] = ()):
+        """`cameras()` renders each camera's frame (RGB), called every 1/camera_hz s."""
         """`leaders(t)` gives the leaders' 14 joints (real units) at monotonic time t;
         `mount_offsets` (rad) spreads each servo's horn angle at random, as assembly does,
         so that an uncalibrated arm reads off."""
@@ -65,34 +70,59 @@ class EmulatedAloha:
             servos = _servos(layout, rng, mount_offsets)
             self.layouts[name] = layout
             self.buses[name] = PtyBus(name, self.folder / port, servos, seed=seed + k)
+        self.frames, self.camera_names = cameras, tuple(camera_names)
+        self.camera_every = max(1, round(1.0 / (camera_hz * physics.dt)))
+        self.camera_hz = 1.0 / (self.camera_every * physics.dt)
+        self.video = MjpegServer(self.camera_names) if cameras and camera_names else None
         self.plan = FaultPlan([parse_fault(f, tuple(PORT_NAMES)) for f in faults], self.buses)
         self.events: list[Event] = []
         self.loops = 0
         self._stop = threading.Event()
+        self._closed = self._started = False
         self._thread: threading.Thread | None = None
         self._watchdog_seen: set[tuple[str, int]] = set()
         self._fighting: dict[tuple[str, int], float] = {}  # (bus, shadow id) -> since
 
     # ---- life cycle ----------------------------------------------------------------------
 
-    def start(self) -> EmulatedAloha:
+    def start(self, loop: bool = True) -> EmulatedAloha:
+        """Serve the buses (and cameras); run the physics loop on a thread of its own, or,
+        with loop=False, leave it to the caller's `run()` (a MuJoCo renderer works only on
+        the thread that made it)."""
+        self._started = True
         self.folder.mkdir(parents=True, exist_ok=True)
         self._sense(time.monotonic())  # the servos read the physics' state from the start
         for bus in self.buses.values():
             bus.start()
-        self._thread = threading.Thread(target=self._run, name="aloha-physics", daemon=True)
-        self._thread.start()
+        if self.video is not None:
+            self.video.start()
+        if loop:
+            self._thread = threading.Thread(target=self.run, name="aloha-physics", daemon=True)
+            self._thread.start()
         return self
 
+    @property
+    def stopped(self) -> bool:
+        return self._stop.is_set()
+
+    def request_stop(self) -> None:
+        """Ends run() at its next step (safe from a signal handler); stop() cleans up."""
+        self._stop.set()
+
     def stop(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
         for bus in self.buses.values():
             bus.stop()
+        if self.video is not None:
+            self.video.stop()
 
     def __enter__(self) -> EmulatedAloha:
-        return self.start()
+        return self if self._started else self.start()
 
     def __exit__(self, *exc) -> None:
         self.stop()
@@ -111,18 +141,26 @@ class EmulatedAloha:
             "leader_left": self.port("leader_left"),
             "leader_right": self.port("leader_right"),
             "baud": self.baud,
+            # the emulator shares this computer's cores with the stack: give a reply
+            # 2 x 50 ms on the wire (the SDK's default assumes 2 x 16 ms)
+            "latency_ms": 50.0,
         }
         if calibration:
             args["calibration"] = calibration
         if self.servo_file:
             args["servo_file"] = str(self.servo_file)
-        return {
+        if self.video is not None:
+            args["cameras"] = {name: self.video.url(name) for name in self.camera_names}
+        out = {
             "backend": "real",
             "control_hz": 50.0,
-            "cameras": [],
+            "cameras": list(self.camera_names if self.video is not None else ()),
             "real": {"driver": DRIVER, "device": self.port("follower_left"),
-                     "driver_args": args, "open_timeout_s": 10.0},
+                     "driver_args": args, "open_timeout_s": 10.0, "reply_timeout_s": 0.1},
         }
+        if self.video is not None:  # the stack's staleness monitors expect this frame rate
+            out["twin"] = {"camera": {"rate_hz": round(self.camera_hz, 3)}}
+        return out
 
     def write_config(self, path: Path | str, calibration: str | None = None) -> Path:
         """The robot config at `path`; its calibration file beside it (`stack calibrate`)."""
@@ -135,14 +173,19 @@ class EmulatedAloha:
 
     # ---- the loop --------------------------------------------------------------------------
 
-    def _run(self) -> None:
+    def run(self, duration: float | None = None) -> None:
+        """The physics loop at the physics' step, until stop() (or `duration` seconds)."""
         dt = self.physics.dt
         next_t = time.monotonic()
-        while not self._stop.is_set():
+        end = math.inf if duration is None else next_t + duration
+        while not self._stop.is_set() and time.monotonic() < end:
             now = time.monotonic()
             self._run_faults(now)
             self.physics.step(self._targets(now))
             self._sense(now)
+            if self.video is not None and self.loops % self.camera_every == 0:
+                for name, rgb in self.frames().items():  # rendered here: MuJoCo is not
+                    self.video.publish(name, rgb)        # thread-safe, this loop steps it
             self.loops += 1
             next_t += dt
             delay = next_t - time.monotonic()
