@@ -6,7 +6,7 @@ import argparse
 import importlib
 import json
 
-SUBJECTS = ("executor", "policy", "twin", "recorder", "transport", "episode")
+SUBJECTS = ("executor", "policy", "twin", "recorder", "transport", "episode", "driver")
 
 
 def bench_command(args: argparse.Namespace) -> int:

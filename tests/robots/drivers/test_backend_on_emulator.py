@@ -16,8 +16,8 @@ D = load_description()
 def backend(emu) -> RealBackend:
     real = emu.robot_config()["real"]
     real["driver_args"]["latency_ms"] = LATENCY_MS
-    robot = RealBackend(RobotConfig(backend="real", cameras=[],
-                                    real=RealConfig(**real, reply_timeout_s=0.3)))
+    real["reply_timeout_s"] = 0.3
+    robot = RealBackend(RobotConfig(backend="real", cameras=[], real=RealConfig(**real)))
     robot.connect()
     return robot
 

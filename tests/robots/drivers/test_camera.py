@@ -49,7 +49,7 @@ def test_the_emulators_mjpeg_stream_opens_as_a_camera():
     cam = OpenCVCamera(server.url("cam_high"))
     try:
         cam.start()
-        for k in range(40):
+        for _ in range(40):
             server.publish("cam_high", np.full((48, 64, 3), (200, 10, 10), np.uint8))
             time.sleep(0.02)
             if cam.frames >= 3:

@@ -22,11 +22,10 @@ def test_calibrate_makes_an_arm_with_offset_horns_read_its_pose(tmp_path, capsys
         cfg = emu.write_config(tmp_path / "emu.yaml")
         args = emu.robot_config(str(tmp_path / "emu.calibration.yaml"))["real"]
         with pytest.raises(DriverError, match="outside its range"):
-            DynamixelAloha(device=args["device"], latency_ms=50, **args["driver_args"]).open()
-        assert main(["calibrate", "--robot", str(cfg), "--set",
-                     "real.driver_args.latency_ms=50"]) == 0
+            DynamixelAloha(device=args["device"], **args["driver_args"]).open()
+        assert main(["calibrate", "--robot", str(cfg)]) == 0
         assert "calibration written to" in capsys.readouterr().out
-        d = DynamixelAloha(device=args["device"], latency_ms=50, **args["driver_args"])
+        d = DynamixelAloha(device=args["device"], **args["driver_args"])
         d.open()
         q = d.read_joints().positions
         d.close()
