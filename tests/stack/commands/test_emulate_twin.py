@@ -1,0 +1,52 @@
+"""The emulated ALOHA with the MuJoCo twin behind its followers, as `stack emulate` builds
+it: a goal position written on the wire moves the twin's joint, the twin's joint comes back
+as present position, the twin's cameras arrive as frames through VideoCapture, and the
+leaders report the scripted expert's motion."""
+
+import threading
+
+import numpy as np
+import pytest
+
+pytest.importorskip("dynamixel_sdk")
+
+from robots.aloha.drivers.dynamixel import DynamixelAloha  # noqa: E402
+from stack.setup.emulator import make_emulator  # noqa: E402
+
+
+def test_the_twin_moves_by_goal_positions_and_streams_its_cameras(tmp_path):
+    emu, twin = make_emulator("fold", tmp_path / "dev", physics="twin", camera_hz=5.0,
+                              camera_size=32)
+    out: dict = {}
+
+    def drive() -> None:  # the stack's side, on a thread: the loop must run where the twin was made
+        try:
+            args = emu.robot_config()["real"]["driver_args"]
+            d = DynamixelAloha(device=emu.port("follower_left"), **args)
+            d.open()
+            q0 = d.read_joints().positions
+            q = q0.copy()
+            q[0] += 0.15  # left waist
+            for _ in range(40):
+                d.read_joints()
+                d.write_joints(q)
+                threading.Event().wait(0.02)
+            out.update(q0=q0, q=d.read_joints().positions, twin_q=twin.joints()[0].copy(),
+                       frame=d.read_camera("cam_high"), leaders=d.read_leaders().positions)
+            d.close()
+        except Exception as e:  # reported below, in the test's thread
+            out["error"] = e
+        finally:
+            emu.request_stop()
+
+    with emu.start(loop=False):
+        worker = threading.Thread(target=drive, daemon=True)
+        worker.start()
+        emu.run(duration=30.0)
+        worker.join(timeout=5.0)
+    twin.close()
+    assert "error" not in out, out.get("error")
+    assert out["q"][0] - out["q0"][0] == pytest.approx(0.15, abs=0.02)  # the twin's waist moved
+    assert out["twin_q"][0] == pytest.approx(out["q"][0], abs=0.01)  # read back from the twin
+    assert out["frame"] is not None and out["frame"].rgb.shape == (32, 32, 3)
+    assert np.all(np.isfinite(out["leaders"])) and out["leaders"].shape == (14,)
