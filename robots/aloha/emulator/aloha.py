@@ -54,10 +54,10 @@ class EmulatedAloha:
                  faults: list[str] = (),
                  cameras: Callable[[], dict[str, np.ndarray]] | None = None,
                  camera_hz: float = 10.0, camera_names: tuple[str, ...] = ()):
-        """`cameras()` renders each camera's frame (RGB), called every 1/camera_hz s."""
         """`leaders(t)` gives the leaders' 14 joints (real units) at monotonic time t;
-        `mount_offsets` (rad) spreads each servo's horn angle at random, as assembly does,
-        so that an uncalibrated arm reads off."""
+        `mount_offsets` (rad) spreads each servo's horn angle at random (seeded), as assembly
+        does, so that an uncalibrated arm reads off; `faults` are wire-fault specs
+        (faults.py); `cameras()` renders each camera's RGB frame, every 1/camera_hz s."""
         self.folder = Path(folder)
         self.physics, self.leaders = physics, leaders
         self.baud, layouts = load_layouts(servo_file)
