@@ -55,7 +55,7 @@ def _print_events(emu) -> None:
     while True:
         done = emu.stopped
         for e in emu.events[shown:]:
-            print(f"[{e.t - t0:8.3f} s] {e.bus}: {e.text}", flush=True)
+            print(f"[{e.t - t0:8.3f} s, monotonic {e.t:.3f}] {e.bus}: {e.text}", flush=True)
         shown = len(emu.events)
         if done:
             return
