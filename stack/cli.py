@@ -236,6 +236,21 @@ def _add_calibrate(p: argparse.ArgumentParser) -> None:
     add_overrides(p, "a robot-config key")
 
 
+def _add_teleop(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", required=True, help="a real robot with leader arms (or emulate's)")
+    p.add_argument("--task", required=True, help="task name (configs/tasks): its prompt")
+    p.add_argument("--out", required=True, help="dataset folder (grows with each run)")
+    p.add_argument("--episodes", type=_positive_int, default=1, help="episodes to record")
+    p.add_argument("--seconds", type=float, default=None, help="length of each episode "
+                   "(default: the task's episode_s)")
+    p.add_argument("--seed", type=_seed, default=0, help="the first episode's number")
+    p.add_argument("--image-size", type=_positive_int, default=96,
+                   help="frames are stored letterboxed to this size")
+    p.add_argument("--stride", type=_positive_int, default=2,
+                   help="keep camera frames every N control steps")
+    add_overrides(p, "a config key (robot., task., executor., safety.)")
+
+
 def _add_bench(p: argparse.ArgumentParser) -> None:
     from stack.commands.bench import SUBJECTS
 
@@ -265,6 +280,8 @@ COMMANDS: tuple[tuple[str, str, Callable[[argparse.ArgumentParser], None], str],
     ("bench", "measured performance figures", _add_bench, "stack.commands.bench:bench_command"),
     ("calibrate", "homing offsets of a Dynamixel ALOHA resting in its home pose",
      _add_calibrate, "stack.commands.calibrate:calibrate_command"),
+    ("teleop", "the leader arms drive the followers; episodes recorded as a dataset",
+     _add_teleop, "stack.commands.teleop:teleop_command"),
     ("emulate", "an emulated ALOHA on pseudo-terminals, for stack run --robot", _add_emulate,
      "stack.commands.emulate:emulate_command"),
 )

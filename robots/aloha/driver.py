@@ -16,7 +16,7 @@ import importlib
 import queue
 import threading
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -55,6 +55,14 @@ class Driver(Protocol):
         """Position targets, float64[14] in hardware units."""
 
     def close(self) -> None: ...
+
+
+@runtime_checkable
+class LeaderArms(Protocol):
+    """A driver that also reads the leader arms a teleoperator moves (same units as the
+    followers' joints, the leader gripper calibrated onto the follower's range)."""
+
+    def read_leaders(self) -> JointReading: ...
 
 
 DRIVER_METHODS = ("open", "read_joints", "read_camera", "write_joints", "close")

@@ -33,6 +33,7 @@ from robots.aloha.driver import (
     Driver,
     DriverError,
     JointReading,
+    LeaderArms,
     load_driver,
 )
 from robots.aloha.errors import RobotError
@@ -72,6 +73,8 @@ class RealBackend:
         self._clock = clock
         self._joints = Channel("joints")  # reads and writes share one bus: one thread
         self._cams = {c: Channel(c) for c in self.cameras}
+        self._leaders = Channel("leaders")  # the leaders' buses are not the followers'
+        self.leader_error = ""
         self._opened = False
         self._driver_open = False
         self._closed = False
@@ -148,7 +151,7 @@ class RealBackend:
                 self._miss(status, out)
             self._driver_open = False
         self._opened = False
-        for ch in (self._joints, *self._cams.values()):
+        for ch in (self._joints, self._leaders, *self._cams.values()):
             ch.close()
 
     # ---- sensing --------------------------------------------------------------------------
@@ -248,6 +251,24 @@ class RealBackend:
 
     def now(self) -> float:
         return float(self._clock())
+
+    def leaders(self) -> np.ndarray | None:
+        """The leader arms' 14 joints in stack units (teleoperation's input), or None: no
+        leaders on this driver, or no valid answer within reply_timeout_s (why: in
+        `leader_error`). Never raises for the hardware, never hangs."""
+        self._require_open()
+        if not isinstance(self._driver, LeaderArms):
+            self.leader_error = "the driver reads no leader arms"
+            return None
+        status, out = self._leaders.call(self.real.reply_timeout_s, self._driver.read_leaders)
+        why = _joint_problem(out, self.now()) if status == "ok" else status
+        if why:
+            self.leader_error = _one_line(out) if status == "error" else why
+            return None
+        q = self.description.from_native(np.asarray(out.positions, np.float64), self.gripper)
+        gi = list(GRIPPER_INDEX)
+        q[gi] = np.clip(q[gi], 0.0, 1.0)
+        return np.clip(q, self.description.lo, self.description.hi)
 
     # ---- acting ---------------------------------------------------------------------------
 
