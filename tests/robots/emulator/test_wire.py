@@ -13,7 +13,9 @@ sdk = pytest.importorskip("dynamixel_sdk")
 
 
 @pytest.fixture
-def wire(tmp_path):
+def wire(tmp_path, monkeypatch):
+    # the SDK waits 2 x 16 ms for a reply; the emulated servos share two busy cores
+    monkeypatch.setattr(sdk.port_handler, "LATENCY_TIMER", 50)
     bus = PtyBus("test", tmp_path / "ttyDXL_test", [Servo(1, "XM540-W270"),
                                                     Servo(2, "XM430-W350")])
     bus.start()
