@@ -220,7 +220,7 @@ def _add_emulate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dir", default=None, help="where the buses' pty names go (default: a "
                    "new temporary folder)")
     p.add_argument("--fault", action="append", default=[], metavar="SPEC",
-                   help="a wire fault, timed from the stack's first packet: "
+                   help="a wire fault, timed from the stack's first command: "
                    "bus:ARM:drop=P@a-b, bus:ARM:corrupt=P@a-b, bus:ARM:unplug@a-b, "
                    "servo:ARM:ID:silent@a-b, servo:ARM:ID:overload@a (repeatable)")
     p.add_argument("--camera-hz", type=float, default=10.0, metavar="HZ",

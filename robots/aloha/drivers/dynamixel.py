@@ -141,7 +141,7 @@ class DynamixelAloha:
         go would fall. The bus watchdog keeps them stopped; power down at the supply."""
         for arm in self.followers:
             try:
-                if arm.bus.is_open:
+                if arm.bus.is_open and arm.armed:  # never commanded: nothing is moving
                     q, _ = arm.read()
                     arm.write(q)
             except DriverError:

@@ -195,15 +195,15 @@ class EmulatedAloha:
                 next_t = time.monotonic()  # behind: do not try to catch up in a burst
 
     def _run_faults(self, now: float) -> None:
-        first = self.first_packet_at
+        first = self.first_command_at
         if first is not None and self.plan.faults:
             for line in self.plan.update(now - first):
                 self.events.append(Event(now, "faults", line))
 
     @property
-    def first_packet_at(self) -> float | None:
-        """When the stack first spoke to a follower: the fault plan's time zero."""
-        times = [self.buses[f"follower_{s}"].stats.first_packet_at for s in SIDES]
+    def first_command_at(self) -> float | None:
+        """When the stack first sent a follower goal positions: the fault plan's time zero."""
+        times = [self.buses[f"follower_{s}"].stats.first_goal_at for s in SIDES]
         times = [t for t in times if t is not None]
         return min(times) if times else None
 

@@ -1,6 +1,7 @@
-"""Wire faults on a schedule: `stack emulate --fault SPEC`, timed from the first packet.
+"""Wire faults on a schedule: `stack emulate --fault SPEC`, timed from the first command.
 
-Grammar (times in seconds since the stack's first packet; `@a-b` a window, `@a` from a on):
+Grammar (seconds since the stack's first Sync Write of goal positions, i.e. its first
+command: connecting and loading a policy take a while; `@a-b` a window, `@a` from a on):
   bus:ARM:drop=P@a-b        instruction packets lost with probability P (a packet storm)
   bus:ARM:corrupt=P@a-b     status packets with a flipped byte, probability P
   bus:ARM:unplug@a-b        the adapter unplugged, plugged back at b

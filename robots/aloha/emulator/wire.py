@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from robots.aloha.drivers.control_table import GOAL_POSITION
 from robots.aloha.emulator import protocol2 as p2
 from robots.aloha.emulator.servo import Servo
 
@@ -45,6 +46,7 @@ class WireStats:
     bytes_in: int = 0
     bytes_out: int = 0
     first_packet_at: float | None = None  # monotonic s: when a controller first spoke
+    first_goal_at: float | None = None  # ... and first sent goal positions (a command)
 
 
 class PtyBus:
@@ -172,6 +174,8 @@ class PtyBus:
             return [s.read(address, length) for i in params[4:]
                     if (s := self._listening(i, now))]
         body = params[4:]
+        if address == GOAL_POSITION.address and self.stats.first_goal_at is None:
+            self.stats.first_goal_at = now
         for k in range(0, len(body) - length, length + 1):  # ID, data, ID, data, ...
             s = self._listening(body[k], now)
             if s is not None:
