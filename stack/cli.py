@@ -234,6 +234,47 @@ def _add_review(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port", type=_positive_int, default=9090, help="web viewer port (with --web)")
 
 
+def _add_emulate(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--task", required=True, help="task of the twin behind the followers")
+    p.add_argument("--write-config", required=True, metavar="PATH.yaml",
+                   help="write a robot config here for `stack run --robot PATH.yaml`")
+    p.add_argument("--physics", choices=("twin", "servo"), default="twin",
+                   help="the MuJoCo twin (default) or the servos' own response (fast)")
+    p.add_argument("--seed", type=_seed, default=0, help="the twin's and the faults' seed")
+    p.add_argument("--dir", default=None, help="where the buses' pty names go (default: a "
+                   "new temporary folder)")
+    p.add_argument("--fault", action="append", default=[], metavar="SPEC",
+                   help="a wire fault, timed from the stack's first command: "
+                   "bus:ARM:drop=P@a-b, bus:ARM:corrupt=P@a-b, bus:ARM:unplug@a-b, "
+                   "servo:ARM:ID:silent@a-b, servo:ARM:ID:overload@a (repeatable)")
+    p.add_argument("--camera-hz", type=float, default=10.0, metavar="HZ",
+                   help="frames per second the twin renders for the cameras (0: none)")
+    p.add_argument("--camera-size", type=_positive_int, default=96, metavar="PX",
+                   help="the rendered frames' side in pixels (default 96)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="stop after S seconds (default: serve until stopped)")
+
+
+def _add_calibrate(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", required=True, help="robot config (a Dynamixel ALOHA) or YAML path")
+    add_overrides(p, "a robot-config key")
+
+
+def _add_teleop(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", required=True, help="a real robot with leader arms (or emulate's)")
+    p.add_argument("--task", required=True, help="task name (configs/tasks): its prompt")
+    p.add_argument("--out", required=True, help="dataset folder (grows with each run)")
+    p.add_argument("--episodes", type=_positive_int, default=1, help="episodes to record")
+    p.add_argument("--seconds", type=float, default=None, help="length of each episode "
+                   "(default: the task's episode_s)")
+    p.add_argument("--seed", type=_seed, default=0, help="the first episode's number")
+    p.add_argument("--image-size", type=_positive_int, default=96,
+                   help="frames are stored letterboxed to this size")
+    p.add_argument("--stride", type=_positive_int, default=2,
+                   help="keep camera frames every N control steps")
+    add_overrides(p, "a config key (robot., task., executor., safety.)")
+
+
 def _add_bench(p: argparse.ArgumentParser) -> None:
     from stack.commands.bench import SUBJECTS
 
@@ -263,6 +304,12 @@ COMMANDS: tuple[tuple[str, str, Callable[[argparse.ArgumentParser], None], str],
     ("review", "open a recording in the Rerun viewer with the stack's layout", _add_review,
      "stack.commands.review:review_command"),
     ("bench", "measured performance figures", _add_bench, "stack.commands.bench:bench_command"),
+    ("calibrate", "homing offsets of a Dynamixel ALOHA resting in its home pose",
+     _add_calibrate, "stack.commands.calibrate:calibrate_command"),
+    ("teleop", "the leader arms drive the followers; episodes recorded as a dataset",
+     _add_teleop, "stack.commands.teleop:teleop_command"),
+    ("emulate", "an emulated ALOHA on pseudo-terminals, for stack run --robot", _add_emulate,
+     "stack.commands.emulate:emulate_command"),
 )
 
 
