@@ -29,10 +29,12 @@ def test_stack_units_through_the_wire_and_a_link_lost_and_regained(emu):
         np.testing.assert_allclose(obs.qpos, D.home, atol=2e-3)
         target = obs.qpos.copy()
         target[[0, 6]] = [0.01, 0.5]  # left waist a little, left gripper half open
-        for _ in range(10):
+        t0 = time.monotonic()  # the servos move at their profile speed: wait for them,
+        while time.monotonic() - t0 < 3.0:  # however loaded the machine is
             robot.command(target)
             time.sleep(0.02)
-        time.sleep(0.1)
+            if np.allclose(robot.read().qpos[[0, 6]], [0.01, 0.5], atol=2e-3):
+                break
         np.testing.assert_allclose(robot.read().qpos[[0, 6]], [0.01, 0.5], atol=2e-3)
         emu.buses["follower_left"].unplug()
         t0 = time.monotonic()
