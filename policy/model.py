@@ -129,13 +129,14 @@ class CoreVLA(nn.Module):
         return self.dit(x, tau, prep)
 
     # ---- training
-    def loss(self, batch: dict, generator: torch.Generator | None = None
-             ) -> tuple[torch.Tensor, dict]:
+    def loss(self, batch: dict, generator: torch.Generator | None = None,
+             p_drop: float | None = None) -> tuple[torch.Tensor, dict]:
         """L = L_FM + lambda_sel L_sel + lambda_moe L_moe on a batch in robot units.
 
         batch: images {cam: uint8 [B,S,S,3]}, depth {cam: float [B,S,S]} (optional),
         depth_valid bool [B] (or z_mod), state [B, state_dim], actions [B, H+1, A],
-        and prompt (list of str) or prompt_ids + prompt_mask.
+        and prompt (list of str) or prompt_ids + prompt_mask. `p_drop`: the modality
+        dropout rate (default: the config's; 0 measures the loss with depth wherever recorded).
         """
         cfg = self.cfg
         images = torch.stack([batch["images"][c] for c in cfg.cameras], dim=1)
@@ -149,7 +150,8 @@ class CoreVLA(nn.Module):
             depth = torch.stack([batch["depth"][c] for c in cfg.cameras], dim=1)
         else:
             avail = torch.zeros_like(avail)
-        z_mod = modality_dropout(avail, cfg.p_drop, generator)
+        rate = cfg.p_drop if p_drop is None else p_drop
+        z_mod = modality_dropout(avail, rate, generator)
         prep = self.prepare(images, self.norm_state(batch["state"]), z_mod, depth,
                             prompts=batch.get("prompt"), ids=batch.get("prompt_ids"),
                             id_mask=batch.get("prompt_mask"))

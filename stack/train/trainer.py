@@ -263,7 +263,8 @@ def _window_row(
 
 @torch.no_grad()
 def validate(run: Run) -> dict[str, float]:
-    """Flow-matching loss on fixed held-out batches, with depth as recorded and without.
+    """Flow-matching loss on fixed held-out batches, with depth as recorded (z_mod = 1
+    wherever the frame has depth: no modality dropout) and without (z_mod = 0).
 
     The samples, noise and flow times are the same at every evaluation, so the curve
     moves only with the weights (the EMA weights when EMA is on: what ships).
@@ -276,11 +277,11 @@ def validate(run: Run) -> dict[str, float]:
     for i, chunk in enumerate(np.array_split(ids, min(cfg.val_batches, len(ids)))):
         batch = _to(run.data.batch(chunk), run.place.device)
         gen = noise_generator(cfg.seed, 2**40 + i, 0, run.place.device)
-        out["val_fm"].append(float(model.loss(batch, gen)[1]["fm"]))
+        out["val_fm"].append(float(model.loss(batch, gen, p_drop=0.0)[1]["fm"]))
         if model.cfg.uses_depth:  # the RGB-only path: depth marked unavailable
             batch["depth_valid"] = torch.zeros_like(batch["depth_valid"])
             gen = noise_generator(cfg.seed, 2**40 + i, 0, run.place.device)
-            out["val_fm_no_depth"].append(float(model.loss(batch, gen)[1]["fm"]))
+            out["val_fm_no_depth"].append(float(model.loss(batch, gen, p_drop=0.0)[1]["fm"]))
     return {k: float(np.mean(v)) for k, v in out.items() if v}
 
 
