@@ -20,4 +20,4 @@ device: auto
 checkpoint_every: 1000
 keep_checkpoints: 3
 log_every: 50
-rerun: false
+rerun: true

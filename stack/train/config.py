@@ -53,7 +53,7 @@ class TrainConfig:
     val_episodes: int = 0  # hold the last N episodes out and log their loss
     val_every: int = 500
     val_batches: int = 4  # fixed batches (samples, noise, flow times) for a comparable curve
-    rerun: bool = False  # also log scalars to OUT/train.rrd
+    rerun: bool = True  # also log the scalars to OUT/train.rrd (`stack review` opens it)
 
     def __post_init__(self) -> None:
         def need(ok: bool, msg: str) -> None:

@@ -1,14 +1,16 @@
-"""Training metrics: one JSON object per logged window in OUT/metrics.jsonl, and
-optionally the same scalars in OUT/train.rrd for people who would rather see than read.
+"""Training metrics: one JSON object per logged window in OUT/metrics.jsonl, the same
+scalars in OUT/train.rrd (Rerun, `rerun: true`, the default), and OUT/train.png.
 
 A resumed run drops the lines logged after the checkpoint it resumes from (they are
 about to be trained again), so the file always reads as one uninterrupted run; the
-Rerun file cannot be appended to, so it is written anew and the kept lines replayed.
+Rerun file cannot be appended to, so it is written anew and the kept lines replayed:
+the curves go on from where the run stopped.
 """
 
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -32,43 +34,35 @@ def read_metrics(out: str | Path) -> list[dict[str, Any]]:
 class MetricsLog:
     def __init__(self, out: Path, start_step: int, rerun: bool) -> None:
         self.path = out / METRICS
-        kept = [r for r in read_metrics(out) if r.get("step", 0) <= start_step]
-        self.path.write_text("".join(json.dumps(r) + "\n" for r in kept))
+        self.rows = [r for r in read_metrics(out) if r.get("step", 0) <= start_step]
+        tmp = self.path.with_name(METRICS + ".partial")
+        tmp.write_text("".join(json.dumps(r) + "\n" for r in self.rows))
+        os.replace(tmp, self.path)  # a crash here keeps the old lines, not half of them
         self._file = self.path.open("a")
         self._rr = None
         if rerun:
-            import rerun as rr
+            from stack.train.rrd import TrainRecording  # Rerun only when asked for
 
-            self._rr = rr.RecordingStream("core_vla_train")
-            self._rr.save(out / RECORDING)
-            for r in kept:
-                self._scalars(r)
+            self._rr = TrainRecording(out / RECORDING)
+            for r in self.rows:
+                self._rr.log(r)
 
     def log(self, row: dict[str, Any]) -> None:
+        self.rows.append(row)
         self._file.write(json.dumps(row) + "\n")
         self._file.flush()
         if self._rr is not None:
-            self._scalars(row)
+            self._rr.log(row)
 
-    def _scalars(self, row: dict[str, Any]) -> None:
-        import rerun as rr
+    def plot(self, title: str) -> None:
+        """OUT/train.png from every row so far (kept ones of earlier runs too)."""
+        if self.rows:
+            from stack.train.plot import PLOT, plot  # matplotlib only when drawing
 
-        s = self._rr
-        s.set_time("step", sequence=int(row["step"]))
-        for key in ("loss", "fm", "sel", "moe"):
-            s.log(f"train/loss/{key}", rr.Scalars(row[key]))
-        for part, lr in row["lr"].items():
-            s.log(f"train/lr/{part}", rr.Scalars(lr))
-        for key in ("grad_norm", "z_mod_rate", "steps_per_s"):
-            s.log(f"train/{key}", rr.Scalars(row[key]))
-        for key in ("val_fm", "val_fm_no_depth"):
-            if key in row:
-                s.log(f"train/val/{key[4:]}", rr.Scalars(row[key]))
-        for layer, util in zip(row["core_layers"], row["expert_util"], strict=True):
-            s.log(f"train/experts/layer{layer}", rr.Scalars(util))
+            plot(self.rows, self.path.with_name(PLOT), title)
 
     def close(self) -> None:
         self._file.close()
         if self._rr is not None:
-            self._rr.flush()
-            self._rr.disconnect()
+            self._rr.close()
+            self._rr = None

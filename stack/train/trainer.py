@@ -305,37 +305,43 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
     t_start = time.perf_counter()
     row: dict = {}
     params = [p for p in model.parameters() if p.requires_grad]
-    for step in range(run.start, cfg.steps):
-        batch = _batch(run, order, step)
-        try:
-            lrs, loss, info, norm = _optimize(run, loss_fn, params, batch, step)
-        except UserError:
-            pbar.close()
-            raise
-        window.add(loss, info, norm)
-        done = step + 1
-        val_now = len(run.val_ids) > 0 and (done % cfg.val_every == 0 or done == cfg.steps)
-        if done % cfg.log_every == 0 or done == cfg.steps or val_now:
-            row = window.row(done, lrs, place, list(model.cfg.routed_layers),
-                             elapsed0 + time.perf_counter() - t_start)
-            if val_now and place.main:
-                row.update(validate(run))
-            if log is not None:
-                log.log(row)
-            pbar.set_postfix_str(
-                f"loss {row['loss']:.4f} fm {row['fm']:.4f} "
-                f"sel {row['sel']:.4f} moe {row['moe']:.3f}"
-            )
-            window.reset()
-        pbar.update(1)
-        if done % cfg.checkpoint_every == 0 or done == cfg.steps:
-            _checkpoint(run, out, done, elapsed0 + time.perf_counter() - t_start)
-    pbar.close()
-    if log is not None:
-        log.close()
+    try:  # an error or Ctrl-C still closes train.rrd (its footer) and the progress bar
+        for step in range(run.start, cfg.steps):
+            lrs, loss, info, norm = _optimize(run, loss_fn, params, _batch(run, order, step),
+                                              step)
+            window.add(loss, info, norm)
+            done = step + 1
+            val_now = len(run.val_ids) > 0 and (done % cfg.val_every == 0 or done == cfg.steps)
+            if done % cfg.log_every == 0 or done == cfg.steps or val_now:
+                row = window.row(done, lrs, place, list(model.cfg.routed_layers),
+                                 elapsed0 + time.perf_counter() - t_start)
+                _log_row(run, row, val_now, log, pbar)
+                window.reset()
+            pbar.update(1)
+            if done % cfg.checkpoint_every == 0 or done == cfg.steps:
+                _checkpoint(run, out, done, elapsed0 + time.perf_counter() - t_start)
+                if log is not None:
+                    log.plot(f"stack train {run.meta['policy_config']}")
+    finally:
+        pbar.close()
+        if log is not None:
+            log.close()
     if run.start < cfg.steps or not (out / "final").exists():
         _final(run, out)
     return row
+
+
+def _log_row(run: Run, row: dict, val_now: bool, log: MetricsLog | None, pbar: Any) -> None:
+    """Add the held-out losses when due (rank 0), write the row, show it on the bar."""
+    if val_now and run.place.main:
+        row.update(validate(run))
+    if log is not None:
+        log.log(row)
+    held = f" val {row['val_fm']:.4f}" if "val_fm" in row else ""
+    pbar.set_postfix_str(
+        f"loss {row['loss']:.4f} fm {row['fm']:.4f} "
+        f"sel {row['sel']:.4f} moe {row['moe']:.3f}{held}"
+    )
 
 
 def _batch(run: Run, order: BatchOrder, step: int) -> dict:

@@ -13,6 +13,7 @@ from safetensors.torch import load_file
 import policy
 from stack.commands.train import train_command
 from stack.errors import UserError
+from stack.recorder.readback import Recording
 from stack.train import metrics as metrics_mod
 from stack.train.data import DemoData
 from stack.train.metrics import read_metrics
@@ -23,6 +24,10 @@ KEYS = ("loss", "fm", "sel", "moe", "grad_norm", "z_mod_rate", "lr")
 
 def rows(out):
     return [{k: r[k] for k in ("step", *KEYS)} for r in read_metrics(out)]
+
+
+def _rrd_steps(out):
+    return Recording(out / "train.rrd").steps("/train/loss/fm", "Scalars:scalars")
 
 
 def weights(path):
@@ -84,10 +89,14 @@ def test_resume_continues_exactly(baseline, dataset, tmp_path, monkeypatch):
         train_command(args(dataset, cfg, tmp_path / "run"))
     monkeypatch.undo()
     assert [r["step"] for r in read_metrics(tmp_path / "run")] == [1, 2, 3, 4, 5]
+    assert _rrd_steps(tmp_path / "run") == [1, 2, 3, 4, 5]  # closed despite the Ctrl-C
     with pytest.raises(UserError, match="pass --resume"):
         train_command(args(dataset, cfg, tmp_path / "run"))
     assert train_command(args(dataset, cfg, tmp_path / "run", resume=True)) == 0
     assert rows(tmp_path / "run") == rows(out)  # the same loss sequence, line for line
+    assert _rrd_steps(tmp_path / "run") == [1, 2, 3, 4, 5, 6]  # the curves go on, not over
+    fm = Recording(tmp_path / "run" / "train.rrd").column("/train/loss/fm", "Scalars:scalars")
+    assert [v[0] for v in fm] == pytest.approx([r["fm"] for r in rows(out)], rel=1e-6)
     a, b = weights(out / "final"), weights(tmp_path / "run" / "final")
     assert all(torch.equal(a[k], b[k]) for k in a)
     with pytest.raises(UserError, match="trained with lr_action"):
