@@ -15,6 +15,7 @@ import matplotlib
 
 matplotlib.use("Agg")  # files only: no display, no GUI toolkit
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import LogFormatter  # noqa: E402
 
 PLOT = "train.png"
 
@@ -33,6 +34,8 @@ def _losses(ax: Any, rows: list[dict[str, Any]]) -> None:
         if steps:
             ax.plot(steps, vals, "o-", color=colour, ms=3, label=text)
     ax.set_yscale("log")
+    for axis_set in (ax.yaxis.set_major_formatter, ax.yaxis.set_minor_formatter):
+        axis_set(LogFormatter(labelOnlyBase=False))  # 1.5, not 1.5 x 10^0
     ax.set_xlabel("step")
     ax.set_ylabel("loss")
     ax.legend(fontsize=7)
