@@ -9,17 +9,22 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.metadata
 import os
 import sys
+import tomllib
 from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
-from stack.commands.common import add_overrides
+from stack.commands.common import HelpFormatter, add_overrides, example
 from stack.errors import BAD_INPUT, UserError
+from stack.paths import REPO_ROOT
 
 EXIT_BAD_INPUT = 2
 # Episodes and evaluations count seeds from here, demonstrations from 0: a policy trained
 # on default demonstrations is never run on its own training seeds by default.
 HELD_OUT_SEED = 10000
+DISTRIBUTION = "core-vla-stack"  # pyproject.toml's [project] name
 
 
 class _Parser(argparse.ArgumentParser):
@@ -64,20 +69,25 @@ def _add_episode_args(p: argparse.ArgumentParser, *, robot_default: str | None) 
         "--robot",
         default=robot_default,
         required=robot_default is None,
+        metavar="NAME",
         help="robot config name (configs/robots): aloha_twin or aloha_real",
     )
-    p.add_argument("--task", required=True, help="task name (configs/tasks): fold, pick_vegetables")
+    p.add_argument("--task", required=True, metavar="NAME",
+                   help="task name (configs/tasks): fold, pick_vegetables")
     p.add_argument(
         "--policy",
         default=None,
+        metavar="P",
         help="checkpoint path, 'scripted', a policy config name (core_tiny, dense_tiny), "
         "zenoh:ENDPOINT or openpi:ws://HOST:PORT; default: the task's shipped checkpoint",
     )
-    p.add_argument("--episodes", type=_positive_int, default=1, help="number of episodes")
+    p.add_argument("--episodes", type=_positive_int, default=1, metavar="N",
+                   help="number of episodes")
     p.add_argument(
         "--seed",
         type=_seed,
         default=HELD_OUT_SEED,
+        metavar="S",
         help=f"seed of the first episode (then seed+1, ...; default {HELD_OUT_SEED}: "
         "demonstrations count from 0)",
     )
@@ -98,7 +108,9 @@ def _add_episode_args(p: argparse.ArgumentParser, *, robot_default: str | None) 
     p.add_argument(
         "--transport",
         default="default",
-        help="zenoh config (configs/transport) for a zenoh: policy and the robot streams",
+        metavar="CFG",
+        help="zenoh config (configs/transport/CFG.yaml) for a zenoh: policy and the robot "
+        "streams",
     )
 
 
@@ -110,7 +122,7 @@ def _add_run(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="publish state, cameras, health and commands on zenoh (aloha/{robot}/...)",
     )
-    p.add_argument("--out", default="runs", help="output folder (default: runs/)")
+    p.add_argument("--out", default="runs", metavar="DIR", help="output folder (default: runs/)")
 
 
 def _add_eval(p: argparse.ArgumentParser) -> None:
@@ -120,10 +132,12 @@ def _add_eval(p: argparse.ArgumentParser) -> None:
         "--workers",
         type=_positive_int,
         default=None,
+        metavar="N",
         help="episodes in parallel over processes (default: number of cores)",
     )
     p.add_argument("--record", action="store_true", help="also write each episode's recording")
-    p.add_argument("--out", default="runs", help="output folder for eval.json (default: runs/)")
+    p.add_argument("--out", default="runs", metavar="DIR",
+                   help="output folder for eval.json, eval.png, eval.rrd (default: runs/)")
     p.add_argument(
         "--resume",
         action="store_true",
@@ -133,16 +147,21 @@ def _add_eval(p: argparse.ArgumentParser) -> None:
 
 
 def _add_demos(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--robot", default="aloha_twin", help="robot config name (a twin)")
-    p.add_argument("--task", required=True, help="task name (configs/tasks)")
-    p.add_argument("--episodes", type=_positive_int, required=True, help="seeds to run")
-    p.add_argument("--seed", type=_seed, default=0, help="first seed (then seed+1, ...)")
-    p.add_argument("--out", required=True, help="dataset folder (resumes where it stopped)")
+    p.add_argument("--robot", default="aloha_twin", metavar="NAME",
+                   help="robot config name (a twin)")
+    p.add_argument("--task", required=True, metavar="NAME", help="task name (configs/tasks)")
+    p.add_argument("--episodes", type=_positive_int, required=True, metavar="N",
+                   help="number of seeds to run")
+    p.add_argument("--seed", type=_seed, default=0, metavar="S",
+                   help="first seed (then seed+1, ...)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="dataset folder (resumes where it stopped)")
     p.add_argument(
         "--image-size",
         type=_positive_int,
         default=96,
-        help="frames are stored letterboxed to this size (the policy's)",
+        metavar="PX",
+        help="frames are stored letterboxed to PX x PX pixels (the policy's size)",
     )
     p.add_argument(
         "--depth-noise",
@@ -154,13 +173,16 @@ def _add_demos(p: argparse.ArgumentParser) -> None:
         "--workers",
         type=_positive_int,
         default=os.cpu_count() or 1,
-        help="episodes in parallel over processes",
+        metavar="N",
+        help="episodes in parallel over processes (default: the number of cores, "
+        f"{os.cpu_count() or 1} here)",
     )
     p.add_argument(
         "--stride",
         type=_positive_int,
         default=2,
-        help="keep camera frames every N control steps (actions at every step)",
+        metavar="K",
+        help="keep camera frames every K control steps (actions at every step)",
     )
     p.add_argument("--keep-failed", action="store_true", help="also keep failed episodes")
     p.add_argument(
@@ -190,17 +212,20 @@ def _add_drill(p: argparse.ArgumentParser) -> None:
     p.add_argument("names", nargs="*", metavar="NAME", help="drills to run (configs/drills.yaml)")
     p.add_argument("--all", dest="all_", action="store_true", help="run the whole catalog")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.add_argument("--out", default="runs", help="where drill recordings go (default: runs/)")
+    p.add_argument("--out", default="runs", metavar="DIR",
+                   help="where drill recordings go (default: runs/)")
     p.add_argument(
         "--workers",
         type=_positive_int,
         default=None,
+        metavar="N",
         help="drills in parallel over processes (default: number of cores)",
     )
 
 
 def _add_serve_policy(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--policy", required=True, help="checkpoint path or policy config name")
+    p.add_argument("--policy", required=True, metavar="P",
+                   help="checkpoint path or policy config name")
     p.add_argument(
         "--protocol",
         choices=("zenoh", "openpi"),
@@ -211,16 +236,22 @@ def _add_serve_policy(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--listen",
         default=None,
+        metavar="ENDPOINT",
         help="zenoh endpoint to listen on (default: configs/transport/default.yaml, loopback); "
         "with --protocol openpi HOST:PORT on loopback (default 127.0.0.1:8000)",
     )
     p.add_argument(
         "--prompt",
         default=None,
-        help="with --protocol openpi: the prompt for observations that send none",
+        metavar="TEXT",
+        help="with --protocol openpi: the prompt for observations that send none (default: "
+        "none; such an observation is refused)",
     )
-    p.add_argument("--name", default=None, help="the name it is served under (policy/{name}/)")
-    p.add_argument("--transport", default="default", help="zenoh config (configs/transport)")
+    p.add_argument("--name", default=None, metavar="NAME",
+                   help="the name it is served under (policy/NAME/; default: the checkpoint "
+                   "folder's or config's name)")
+    p.add_argument("--transport", default="default", metavar="CFG",
+                   help="zenoh config (configs/transport/CFG.yaml)")
     add_overrides(p, "a transport-config key")
 
 
@@ -229,51 +260,86 @@ def _add_json(p: argparse.ArgumentParser) -> None:
 
 
 def _add_review(p: argparse.ArgumentParser) -> None:
-    p.add_argument("path", help="an episode.rrd")
+    p.add_argument("path", help="a recording: an episode.rrd, eval.rrd or train.rrd")
     p.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1")
-    p.add_argument("--port", type=_positive_int, default=9090, help="web viewer port (with --web)")
+    p.add_argument("--port", type=_positive_int, default=9090, metavar="PORT",
+                   help="TCP port of the web viewer on 127.0.0.1 (with --web)")
 
 
 def _add_bench(p: argparse.ArgumentParser) -> None:
     from stack.commands.bench import SUBJECTS
 
-    p.add_argument("subject", choices=SUBJECTS)
+    p.add_argument("subject", choices=SUBJECTS, help="what to measure")
     _add_json(p)
 
 
-# name, help, its arguments, and the body it runs (module:function, imported when run, so
-# `stack --help` is instant and a command pays only for what it uses)
-COMMANDS: tuple[tuple[str, str, Callable[[argparse.ArgumentParser], None], str], ...] = (
-    ("run", "run closed-loop episodes and record them", _add_run,
-     "stack.commands.run:run_command"),
-    ("eval", "evaluate a policy over many seeded episodes", _add_eval,
-     "stack.commands.evaluate:eval_command"),
-    ("demos", "scripted demonstrations from the twin, as a dataset", _add_demos,
-     "stack.commands.demos:demos_command"),
-    ("train", "train CoRE-VLA (or the dense ablation) on demonstrations", _add_train,
-     "stack.commands.train:train_command"),
-    ("data", "datasets in and out: LeRobot v3.0 export and import", _add_data,
-     "stack.commands.data:data_command"),
-    ("drill", "run the sensor-fault drills: a pass/fail report", _add_drill,
-     "stack.commands.drill:drill_command"),
-    ("serve-policy", "serve a policy to robots over zenoh", _add_serve_policy,
-     "stack.commands.serve_policy:serve_policy_command"),
-    ("check-robot", "compare the robot's URDF with the twin's MJCF", _add_json,
-     "stack.commands.check_robot:check_robot_command"),
-    ("review", "open a recording in the Rerun viewer with the stack's layout", _add_review,
-     "stack.commands.review:review_command"),
-    ("bench", "measured performance figures", _add_bench, "stack.commands.bench:bench_command"),
+class Command(NamedTuple):
+    name: str
+    help: str  # one line: the command list's entry and the top of `stack NAME --help`
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    body: str  # module:function, imported when it runs: `stack --help` stays instant
+    example: str  # a command line that parses (tests/stack/commands/test_cli_help.py)
+
+
+COMMANDS: tuple[Command, ...] = (
+    Command("run", "run closed-loop episodes and record them", _add_run,
+            "stack.commands.run:run_command",
+            "stack run --robot aloha_twin --task fold --episodes 2 --out runs"),
+    Command("eval", "evaluate a policy over many seeded episodes", _add_eval,
+            "stack.commands.evaluate:eval_command",
+            "stack eval --task pick_vegetables --policy scripted --episodes 6 --workers 2"),
+    Command("demos", "scripted demonstrations from the twin, as a dataset", _add_demos,
+            "stack.commands.demos:demos_command",
+            "stack demos --task fold --episodes 200 --seed 0 --out data/fold"),
+    Command("train", "train CoRE-VLA (or the dense ablation) on demonstrations", _add_train,
+            "stack.commands.train:train_command",
+            "stack train --data data/fold --config core_tiny --out runs/train/core "
+            "--set val_episodes=8"),
+    Command("data", "datasets in and out: LeRobot v3.0 export and import", _add_data,
+            "stack.commands.data:data_command",
+            "stack data export --format lerobot data/fold data/fold_lerobot"),
+    Command("drill", "run the sensor-fault drills: a pass/fail report", _add_drill,
+            "stack.commands.drill:drill_command", "stack drill --all --workers 2"),
+    Command("serve-policy", "serve a policy to robots over zenoh (or openpi's protocol)",
+            _add_serve_policy, "stack.commands.serve_policy:serve_policy_command",
+            "stack serve-policy --policy policy/weights/fold_core_tiny --protocol openpi"),
+    Command("check-robot", "compare the robot's URDF with the twin's MJCF", _add_json,
+            "stack.commands.check_robot:check_robot_command", "stack check-robot --json"),
+    Command("review", "open a recording in the Rerun viewer with the stack's layout",
+            _add_review, "stack.commands.review:review_command",
+            "stack review runs/train/core/train.rrd --web"),
+    Command("bench", "measured performance figures", _add_bench,
+            "stack.commands.bench:bench_command", "stack bench transport --json"),
 )
 
 
+def version() -> str:
+    """The installed package's version; from a source tree that was never installed,
+    pyproject.toml's."""
+    try:
+        return importlib.metadata.version(DISTRIBUTION)
+    except importlib.metadata.PackageNotFoundError:
+        pass
+    try:
+        with (REPO_ROOT / "pyproject.toml").open("rb") as f:
+            return f"{tomllib.load(f)['project']['version']} (source tree, not installed)"
+    except (OSError, KeyError, tomllib.TOMLDecodeError):
+        return "unknown"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="stack", description="CoRE-VLA control stack for bimanual ALOHA robots.")
+    parser = _Parser(prog="stack", description="CoRE-VLA control stack for bimanual ALOHA robots.",
+                     formatter_class=HelpFormatter,
+                     epilog=example("stack demos --task fold --episodes 2 --out demos/fold",
+                                    "stack train --help"))
+    parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for name, help_, add_arguments, body in COMMANDS:
-        p = sub.add_parser(name, help=help_)
-        add_arguments(p)
-        p.set_defaults(body=body)
+    for c in COMMANDS:
+        p = sub.add_parser(c.name, help=c.help, description=c.help[0].upper() + c.help[1:] + ".",
+                           epilog=example(c.example), formatter_class=HelpFormatter)
+        c.add_arguments(p)
+        p.set_defaults(body=c.body)
     return parser
 
 

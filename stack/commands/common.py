@@ -64,3 +64,26 @@ def output_folder(root: Path) -> Iterator[Path]:
         if not existed:
             shutil.rmtree(root, ignore_errors=True)
         raise
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Descriptions and examples as written; each option's default appended to its help
+    (unless the help already says it, or the option is an on/off switch)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if has_default(action) and "default" not in text.lower():
+            text += " (default: %(default)s)"
+        return text
+
+
+def has_default(action: argparse.Action) -> bool:
+    """An option with a value it takes when not given (a switch's False does not count)."""
+    if not action.option_strings or action.nargs == 0:  # positionals, switches, --help
+        return False
+    return action.default not in (None, argparse.SUPPRESS, [])
+
+
+def example(*lines: str) -> str:
+    """An --help epilog: the example command lines, indented as argparse indents."""
+    return "example:\n" + "\n".join(f"  {line}" for line in lines)

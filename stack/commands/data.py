@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from stack.commands.common import HelpFormatter, example
+
 FORMATS = ("lerobot",)
 
 
@@ -13,8 +15,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     sub = p.add_subparsers(dest="action", metavar="ACTION", parser_class=type(p))
     sub.required = True
-    ex = sub.add_parser("export", help="a `stack demos` dataset as a LeRobot v3.0 dataset")
-    ex.add_argument("--format", choices=FORMATS, default="lerobot", help="(default: lerobot)")
+    about = "a `stack demos` dataset as a LeRobot v3.0 dataset"
+    ex = sub.add_parser("export", help=about, description=f"Write {about}.",
+                        formatter_class=HelpFormatter,
+                        epilog=example("stack data export --format lerobot data/fold "
+                                       "data/fold_lerobot --codec h264"))
+    ex.add_argument("--format", choices=FORMATS, default="lerobot", help="dataset format")
     ex.add_argument("src", metavar="DIR", help="a `stack demos` dataset")
     ex.add_argument("out", metavar="OUT", help="the new dataset's folder (must not exist)")
     ex.add_argument(
@@ -24,15 +30,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="camera video: lossless (H.264 RGB, every pixel kept; default), h264 (4:2:0, "
         "plays in browsers) or av1 (LeRobot's default); the last two are lossy",
     )
-    im = sub.add_parser("import", help="a LeRobot v3.0 dataset as a `stack demos` dataset")
-    im.add_argument("--format", choices=FORMATS, default="lerobot", help="(default: lerobot)")
+    about = "a LeRobot v3.0 dataset as a `stack demos` dataset"
+    im = sub.add_parser("import", help=about, description=f"Read {about}.",
+                        formatter_class=HelpFormatter,
+                        epilog=example("stack data import data/fold_lerobot data/fold_back "
+                                       "--image-size 96"))
+    im.add_argument("--format", choices=FORMATS, default="lerobot", help="dataset format")
     im.add_argument("src", metavar="DIR", help="a LeRobot v3.0 dataset's root folder")
     im.add_argument("out", metavar="OUT", help="the demos dataset's folder (must not exist)")
     im.add_argument(
         "--image-size",
         type=int,
         default=None,
-        help="letterbox frames to N x N px (default: as stored, which must be square)",
+        metavar="PX",
+        help="letterbox frames to PX x PX pixels (default: as stored, which must be square)",
     )
 
 

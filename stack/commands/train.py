@@ -27,10 +27,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--config",
         required=True,
+        metavar="C",
         help="training config (configs/train): core_tiny, dense_tiny, "
         "core_from_dense, or a YAML path",
     )
-    p.add_argument("--out", required=True, help="output folder: checkpoints, metrics, final/")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output folder: checkpoints/, final/, metrics.jsonl, train.rrd, train.png")
     add_overrides(p, "a training-config key (e.g. steps=2000, policy_overrides.p_drop=0.3)")
     p.add_argument(
         "--resume", action="store_true", help="continue from the latest checkpoint in --out"
@@ -39,7 +41,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--no-progress",
         dest="progress",
         action="store_false",
-        help="no progress bar (metrics still go to OUT/metrics.jsonl)",
+        help="no progress bar (the metrics still go to OUT/metrics.jsonl and OUT/train.rrd)",
     )
 
 
