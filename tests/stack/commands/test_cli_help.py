@@ -68,7 +68,8 @@ def test_version(capsys):
     with pytest.raises(SystemExit) as e:
         main(["--version"])
     assert e.value.code == 0
-    assert capsys.readouterr().out.strip() == f"stack {importlib.metadata.version('core-vla-stack')}"
+    want = importlib.metadata.version("core-vla-stack")
+    assert capsys.readouterr().out.strip() == f"stack {want}"
 
 
 def test_version_from_a_source_tree_that_was_never_installed(monkeypatch):
