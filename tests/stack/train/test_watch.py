@@ -60,9 +60,11 @@ def test_train_recordings_free_their_threads(tmp_path: Path):
            "grad_norm": 1.0, "z_mod_rate": 0.8, "steps_per_s": 2.0, "core_layers": [0],
            "expert_util": [[0.5, 0.5]]}
     counts = []
-    for i in range(4):
+    for i in range(6):
         rec = TrainRecording(tmp_path / f"t{i}.rrd")
         rec.log(row)
         rec.close()
         counts.append(_threads())
-    assert counts[-1] <= counts[0], counts
+    # Unreleased, each stream keeps 4 threads (+20 here); 2 of slack for other threads
+    # (torch's, a finished test's) coming and going meanwhile.
+    assert counts[-1] <= counts[1] + 2, counts
