@@ -125,8 +125,8 @@ class RecordingWriter:
         self._thread.join(self.settings.close_timeout_s)
         if self._thread.is_alive():
             self._fail(f"the writer did not finish within {self.settings.close_timeout_s:.0f} s")
-        else:  # finished: let Rerun free the stream's threads and buffers
-            self.stream = self.logger = None
+        elif self.error is None:  # finished well: let Rerun free the stream's threads
+            self.stream = self.logger = None  # (a broken sink would hang the release's flush)
             streams.release()
         self._thread = None
         return self.status
