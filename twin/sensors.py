@@ -97,7 +97,7 @@ class CameraSensors:
     def _capture(self, tick: int) -> None:
         self._newest = Capture(self, tick, self.world.time)
 
-    def _frames(self, cam: str, i: int, capture: Capture) -> tuple[np.ndarray | None, ...]:
+    def draw(self, cam: str, i: int, capture: Capture) -> tuple[np.ndarray | None, ...]:
         """Draw one camera of a capture and noise its depth (the capture caches it)."""
         if capture is not self._newest:
             raise RuntimeError(
@@ -154,7 +154,7 @@ class Capture:
     def frames(self, cam: str) -> tuple[np.ndarray | None, ...]:
         if cam not in self._drawn:
             i = self.sensors.cameras.index(cam)
-            self._drawn[cam] = self.sensors._frames(cam, i, self)
+            self._drawn[cam] = self.sensors.draw(cam, i, self)
         return self._drawn[cam]
 
     def eager(self, cam: str) -> Reading:

@@ -101,3 +101,9 @@ class RobotConfig:
         if unknown:
             raise ValueError(f"unknown camera {unknown[0]!r}: use some of {', '.join(CAMERAS)}")
 
+    @property
+    def camera_period_s(self) -> float | None:
+        """The cameras' frame period where this config sets it (the twin's camera clock);
+        None on hardware, where safety's `rgb.period_s` says it."""
+        return 1.0 / self.twin.camera.rate_hz if self.backend == "twin" else None
+

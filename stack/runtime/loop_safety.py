@@ -59,8 +59,7 @@ class LoopSafety:
             cfg, cams, cams, description.lo, description.hi, description.vmax,
             use_depth=depth_enabled and policy.uses_depth and has_depth,
             joint_names=list(description.joint_names),
-            camera_period_s=1.0 / robot_cfg.twin.camera.rate_hz
-            if robot_cfg.backend == "twin" else None,
+            camera_period_s=robot_cfg.camera_period_s,
         )  # fmt: skip
         return cls(layer)
 

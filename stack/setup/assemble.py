@@ -209,9 +209,7 @@ def _subscribe(ctx: RunContext, parts: EpisodeParts, out_dir: Path | None,
 
         out_dir.mkdir(parents=True, exist_ok=True)
         parts.meta["recording"] = str(out_dir / "episode.rrd")
-        robot = ctx.cfg.robot
-        period = (1.0 / robot.twin.camera.rate_hz if robot.backend == "twin"
-                  else ctx.cfg.safety.rgb.period_s)
+        period = ctx.cfg.robot.camera_period_s or ctx.cfg.safety.rgb.period_s
         recorder = Recorder(out_dir / "episode.rrd", images=ctx.cfg.recording,
                             camera_period_s=period)
         parts.subscribers.append(recorder)
