@@ -10,6 +10,7 @@ context once (configs, policy) and then runs whole episodes.
 from __future__ import annotations
 
 import multiprocessing as mp
+import signal
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
@@ -25,6 +26,10 @@ _fn: EpisodeFn | None = None
 def _one_thread(init: Callable[..., None] | None, *initargs: Any) -> None:
     import torch
 
+    # Ctrl-C reaches the whole process group; only the parent acts on it (it keeps the
+    # finished rows and stops the workers), so a worker never dies half-way through a
+    # result it is sending back.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     torch.set_num_threads(1)  # one core per worker process
     if init is not None:
         init(*initargs)
@@ -36,15 +41,23 @@ def parallel_map(fn: Callable[..., Any], items: Sequence[Any], workers: int,
     """Yield (index, fn(*item)) as each finishes; `fn` must be a module-level function
     and each item a tuple of its arguments."""
     # spawn: MuJoCo's GL contexts and torch's threads do not survive a fork.
-    with ProcessPoolExecutor(
+    others = set(mp.active_children())
+    pool = ProcessPoolExecutor(
         min(workers, len(items)),
         mp_context=mp.get_context("spawn"),
         initializer=_one_thread,
         initargs=(initializer, *initargs),
-    ) as pool:
+    )
+    try:
         futures = {pool.submit(fn, *item): i for i, item in enumerate(items)}
         for fut in as_completed(futures):
             yield futures[fut], fut.result()
+    except BaseException:  # interrupted, or the caller stopped early: no episode is waited for
+        pool.shutdown(wait=False, cancel_futures=True)
+        for worker in set(mp.active_children()) - others:
+            worker.terminate()
+        raise
+    pool.shutdown(wait=True)
 
 
 def _init(prepare_kwargs: dict[str, Any], fn: EpisodeFn) -> None:
