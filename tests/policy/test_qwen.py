@@ -168,3 +168,20 @@ def test_paper_scale_configs_on_meta_device():
     assert next(gr1.parameters()).device.type == "meta"
     aloha = policy.load_config("core_aloha")
     assert (aloha.state_dim, aloha.action_dim) == (14, 14)
+
+
+def test_paper_scale_configs_match_the_appendix():
+    # the routing figures' token ids: 0 state, 1-32 queries, then the action steps
+    # (LIBERO 33-40, GR1 33-48); expert counts from the tables (12 + 4, 32 + 8)
+    want = {"core_libero": (41, 20, 12, 4), "core_gr1": (49, 24, 32, 8),
+            "core_aloha": (83, 41, 12, 4)}
+    for name, (la, k, gen, mod) in want.items():
+        c = policy.load_config(name)
+        assert c.num_queries == 32
+        assert (c.num_action_tokens, c.k_selected, c.n_general, c.n_modality) == (la, k, gen, mod)
+    # matched sizes: every expert is the dense FFN's shape, so a selected token's active
+    # parameters equal the dense layer's; the CoRE DiT's extra active ones are w_sel and w_e
+    core, dense = policy.meta_model("core_libero", False), policy.meta_model("dense_libero", False)
+    ex, ffn = core.dit.layers[1].conditional.experts, dense.dit.layers[1].conditional.ffn
+    assert ex.w1.shape[1:] == ffn.fc1.weight.T.shape and ex.w2.shape[1:] == ffn.fc2.weight.T.shape
+
