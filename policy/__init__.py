@@ -38,15 +38,18 @@ def build(config: str | PolicyConfig, seed: int = 0, overrides: dict | None = No
     return model
 
 
-def load(name_or_path: str | Path, seed: int = 0, overrides: dict | None = None) -> Policy:
-    """A config name (random init, identity stats around the ALOHA home pose) or a checkpoint."""
+def load(name_or_path: str | Path, seed: int = 0, overrides: dict | None = None,
+         trace_routing: bool = False) -> Policy:
+    """A config name (random init, identity stats around the ALOHA home pose) or a
+    checkpoint; `trace_routing`: report every Euler step's and draw's routing too."""
     src = str(name_or_path)
     if is_checkpoint(src):
         model, meta = load_checkpoint(src)
-        return Policy(model, name=Path(src).name, meta=meta)
+        return Policy(model, name=Path(src).name, meta=meta, trace_routing=trace_routing)
     if Path(src).suffix in (".safetensors",):
         raise PolicyError(f"{src}: pass the checkpoint directory (with config.json), not the file")
     if ("/" in src or Path(src).exists()) and not src.endswith((".yaml", ".yml")):
         raise PolicyError(f"no checkpoint at {src}: expected config.json and model.safetensors")
     model = build(src, seed, overrides)
-    return Policy(model, name=model.cfg.name, meta={"init": "random", "seed": seed})
+    return Policy(model, name=model.cfg.name, meta={"init": "random", "seed": seed},
+                  trace_routing=trace_routing)

@@ -177,19 +177,20 @@ class CoreVLA(nn.Module):
 
     # ---- inference
     @torch.no_grad()
-    def sample(self, prep: dict, noise: torch.Tensor, guide: dict | None = None
-               ) -> tuple[torch.Tensor, list[Routing]]:
+    def sample(self, prep: dict, noise: torch.Tensor, guide: dict | None = None,
+               trace: list | None = None) -> tuple[torch.Tensor, list[Routing]]:
         """Euler from x_0 = noise to x_1 (normalized); guide: normalized target + weights.
 
-        A batch-1 `prep` serves a batch of N noises (N draws for one observation)."""
+        A batch-1 `prep` serves a batch of N noises (N draws for one observation).
+        Returns the final step's routing; `trace`, when given, gets each step's list."""
         n = noise.shape[0]
         if n > 1 and prep["prefix"].shape[0] == 1:
             prep = repeat_prep(prep, n)
         field = self.velocity_field(prep)
         if guide is None:
-            return euler(field, noise, self.cfg.euler_steps)
+            return euler(field, noise, self.cfg.euler_steps, trace)
         return guided_euler(field, noise, self.cfg.euler_steps, guide["target"],
-                            guide["weights"], guide["max_weight"])
+                            guide["weights"], guide["max_weight"], trace)
 
     def velocity_field(self, prep: dict):
         def field(x: torch.Tensor, tau: torch.Tensor):

@@ -16,11 +16,14 @@ from policy.model import CoreVLA
 class Policy:
     supports_guidance = True
 
-    def __init__(self, model: CoreVLA, name: str | None = None, meta: dict | None = None):
+    def __init__(self, model: CoreVLA, name: str | None = None, meta: dict | None = None,
+                 trace_routing: bool = False):
         self.model = model.eval().requires_grad_(False)
         self.config: PolicyConfig = model.cfg
         self.name = name or model.cfg.name
         self.meta = dict(meta or {})
+        # every Euler step's and every draw's routing in out["routing_trace"] (README)
+        self.trace_routing = bool(trace_routing)
 
     # ---- what the loaded config is
     @property
@@ -150,14 +153,19 @@ class Policy:
         t1 = time.perf_counter()
         gen = torch.Generator().manual_seed(int(seed))
         noise = torch.randn((self.config.samples, self.horizon, self.action_dim), generator=gen)
+        trace = [] if self.trace_routing and self.config.routed_layers else None
         with torch.inference_mode(g is None):
-            x, routing = m.sample(prep, noise, g)
+            x, routing = m.sample(prep, noise, g, trace)
         # The mean of the draws (one draw: itself); the routing reported is the first draw's.
         actions = m.denorm_actions(x).mean(0).numpy().astype(np.float32)
         t2 = time.perf_counter()
-        return {"actions": self._robot_units(actions),
-                "routing": self._routing(routing),
-                "timing": {"encode_ms": (t1 - t0) * 1e3, "denoise_ms": (t2 - t1) * 1e3}}
+        out = {"actions": self._robot_units(actions),
+               "routing": self._routing(routing),
+               "timing": {"encode_ms": (t1 - t0) * 1e3, "denoise_ms": (t2 - t1) * 1e3}}
+        if trace is not None:
+            out["routing_trace"] = self._trace(trace, z)
+            out["timing"]["trace_ms"] = (time.perf_counter() - t2) * 1e3
+        return out
 
     def _robot_units(self, actions: np.ndarray) -> np.ndarray:
         if self.action_dim == 14:  # ALOHA: grippers are normalized to [0, 1]
@@ -176,3 +184,24 @@ class Policy:
                         "experts": r.experts[0].numpy()[order].astype(np.int64),
                         "n_general": cfg.n_general, "n_modality": cfg.n_modality})
         return out
+
+    def _trace(self, steps: list[list], z_mod: int) -> dict[str, Any]:
+        """Every Euler step's and every draw's routing, per CoRE layer, as arrays indexed
+        [step, draw, ...]; selected tokens ascending, their experts and gates aligned."""
+        cfg, layers = self.config, []
+        for i, layer in enumerate(cfg.routed_layers):
+            sel = torch.stack([step[i].selected for step in steps])  # [K, S, k]
+            order = torch.argsort(sel, dim=-1)
+            r = [step[i] for step in steps]
+            experts = torch.stack([x.experts for x in r])
+            gate = torch.stack([x.pi.gather(-1, x.experts[..., None])[..., 0] for x in r])
+            layers.append({
+                "layer": int(layer),
+                "selected": sel.gather(-1, order).numpy().astype(np.int16),
+                "experts": experts.gather(-1, order).numpy().astype(np.int16),
+                "gate": gate.gather(-1, order).detach().numpy().astype(np.float32),
+                "p": torch.stack([x.p for x in r]).detach().numpy().astype(np.float32),
+            })
+        return {"z_mod": int(z_mod), "steps": len(steps), "samples": int(steps[0][0].p.shape[0]),
+                "num_action_tokens": cfg.num_action_tokens, "n_general": cfg.n_general,
+                "n_modality": cfg.n_modality, "layers": layers}

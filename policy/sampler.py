@@ -23,11 +23,16 @@ def _tau(x: torch.Tensor, k: int, steps: int) -> torch.Tensor:
     return torch.full((x.shape[0],), k / steps, dtype=x.dtype, device=x.device)
 
 
-def euler(field: Field, x: torch.Tensor, steps: int) -> tuple[torch.Tensor, list]:
-    """x_{k+1} = x_k + (1/K) f(x_k, tau_k), tau_k = k/K, from noise x_0 to x_1."""
+def euler(field: Field, x: torch.Tensor, steps: int, trace: list | None = None
+          ) -> tuple[torch.Tensor, list]:
+    """x_{k+1} = x_k + (1/K) f(x_k, tau_k), tau_k = k/K, from noise x_0 to x_1.
+
+    Returns the final step's routing; `trace` (a list), when given, gets every step's."""
     routing: list = []
     for k in range(steps):
         v, routing = field(x, _tau(x, k, steps))
+        if trace is not None:
+            trace.append(routing)
         x = x + v / steps
     return x, routing
 
@@ -40,8 +45,10 @@ def guidance_weight(tau: float, max_weight: float) -> float:
 
 
 def guided_euler(field: Field, x: torch.Tensor, steps: int, target: torch.Tensor,
-                 weights: torch.Tensor, max_weight: float) -> tuple[torch.Tensor, list]:
-    """Euler with prefix guidance toward `target` [B, H+1, A], weights [B, H+1] in [0, 1]."""
+                 weights: torch.Tensor, max_weight: float, trace: list | None = None
+                 ) -> tuple[torch.Tensor, list]:
+    """Euler with prefix guidance toward `target` [B, H+1, A], weights [B, H+1] in [0, 1];
+    `trace` as for `euler`."""
     routing: list = []
     w = weights[..., None]
     for k in range(steps):
@@ -49,6 +56,8 @@ def guided_euler(field: Field, x: torch.Tensor, steps: int, target: torch.Tensor
         with torch.enable_grad():
             xg = x.detach().requires_grad_(True)
             v, routing = field(xg, _tau(x, k, steps))
+            if trace is not None:
+                trace.append(routing)
             a1 = xg + (1.0 - tau) * v
             (vjp,) = torch.autograd.grad(a1, xg, (target - a1.detach()) * w)
         x = x + (v.detach() + guidance_weight(tau, max_weight) * vjp) / steps
