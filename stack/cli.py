@@ -286,10 +286,18 @@ def _add_json(p: argparse.ArgumentParser) -> None:
 
 
 def _add_review(p: argparse.ArgumentParser) -> None:
-    p.add_argument("path", help="a recording: an episode.rrd, eval.rrd or train.rrd")
+    p.add_argument("path", nargs="+", help="a recording: an episode.rrd, eval.rrd or "
+                   "train.rrd; with --routing, run or episode folders (one or more)")
     p.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1")
     p.add_argument("--port", type=_positive_int, default=9090, metavar="PORT",
                    help="TCP port of the web viewer on 127.0.0.1 (with --web)")
+    p.add_argument("--routing", action="store_true",
+                   help="draw the expert usage of the recorded episodes (per task, subgoal "
+                   "and z_mod) to a PNG instead of opening the viewer (docs/routing.md)")
+    p.add_argument("--out", default="routing.png", metavar="PNG",
+                   help="with --routing: where the figure goes (default routing.png)")
+    p.add_argument("--json", action="store_true",
+                   help="with --routing: print the usage as one JSON object")
 
 
 def _add_emulate(p: argparse.ArgumentParser) -> None:
@@ -402,7 +410,7 @@ COMMANDS: tuple[Command, ...] = (
             "stack serve-policy --policy policy/weights/fold_core_tiny --protocol openpi"),
     Command("check-robot", "compare the robot's URDF with the twin's MJCF", _add_json,
             "stack.commands.check_robot:check_robot_command", "stack check-robot --json"),
-    Command("review", "open a recording in the Rerun viewer with the stack's layout",
+    Command("review", "open a recording in the Rerun viewer; --routing: draw expert usage",
             _add_review, "stack.commands.review:review_command",
             "stack review runs/train/core/train.rrd --web"),
     Command("bench", "measured performance figures", _add_bench,

@@ -209,4 +209,46 @@ def _free_port(avoid: int) -> int:
 
 
 def review_command(args: argparse.Namespace) -> int:
-    return review(args.path, web=args.web, port=args.port)
+    if args.routing:
+        if args.web:
+            raise UserError("--routing draws a PNG and --web serves a recording: use one")
+        return routing_figure(args.path, Path(args.out), as_json=args.json)
+    if len(args.path) != 1:
+        raise UserError(f"{len(args.path)} recordings given: the viewer opens one .rrd "
+                        "(--routing draws several episodes' expert usage)")
+    if args.json:
+        raise UserError("--json goes with --routing (the viewer prints nothing)")
+    return review(args.path[0], web=args.web, port=args.port)
+
+
+def routing_figure(paths: list[str], out: Path, as_json: bool = False) -> int:
+    """Expert usage of the episodes under `paths`, drawn to `out` (docs/routing.md)."""
+    from stack.eval import routing, routing_plot
+
+    if out.suffix.lower() != ".png":
+        raise UserError(f"--out {out}: the figure is a PNG, give a path ending in .png")
+    episodes, untraced = [], []
+    for folder in routing.episode_dirs(paths):
+        check_recording(str(folder / "episode.rrd"))
+        ep = routing.read_episode(folder)
+        (episodes if ep is not None else untraced).append(ep or folder)
+    for folder in untraced:
+        print(f"note: {folder} has no routing trace (a scripted or served policy, or "
+              "recording.routing_trace=false): left out", file=sys.stderr)
+    if not episodes:
+        raise UserError("none of the episodes has a routing trace: record a local CoRE-VLA "
+                        "with `stack run` or `stack eval --record`")
+    u = routing.usage(episodes)
+    routing_plot.plot(u, out)
+    if as_json:
+        print(json.dumps({**u, "figure": str(out)}))
+        return 0
+    labels = [f"G{e}" if e < u["n_general"] else f"M{e - u['n_general']}"
+              for e in range(len(u["overall"]))]
+    print(f"{u['episodes']} episodes, {u['chunks']} chunks, {u['dispatches']} dispatches")
+    print(f"{'':34s}" + "".join(f"{x:>6s}" for x in labels))
+    for kind in ("task", "subgoal", "z_mod"):
+        for name, row in u[f"by_{kind}"].items():
+            print(f"{name[:33]:34s}" + "".join(f"{100 * v:6.1f}" for v in row["usage"]))
+    print(f"figure: {out}")
+    return 0

@@ -4,7 +4,7 @@ Top: the cameras (RGB, then depth, per camera) whose frames the recording keeps,
 for the others what the policy saw of them. Middle: joints per joint with
 the four pipeline stages overlaid (a tab per arm), the 3D scene, sensor health with
 z_mod and state lanes. Bottom: routing heatmaps, chunk latency and modality share, the
-safety event log, the episode's metadata.
+safety event log, the episode's metadata; at the end, the experts x time heatmaps.
 """
 
 from __future__ import annotations
@@ -75,6 +75,12 @@ def _policy_row(cameras: Sequence[str]) -> rrb.Horizontal:
         rrb.Tabs(
             rrb.TensorView(name="routing: experts [layer x expert]", origin=E.ROUTING_EXPERTS),
             rrb.TensorView(name="routing: tokens [layer x token]", origin=E.ROUTING_TOKENS),
+            rrb.TensorView(name="routing over time: experts x chunk, all layers",
+                           origin=E.OVER_TIME_ALL,  # dims [expert, chunk]
+                           slice_selection=rrb.TensorSliceSelection(width=1, height=0)),
+            rrb.TensorView(name="routing over time: experts x chunk, per layer (slider)",
+                           origin=E.OVER_TIME_LAYERS,  # dims [layer, expert, chunk]
+                           slice_selection=rrb.TensorSliceSelection(width=2, height=1)),
             rrb.TensorView(name="chunk [step x joint]", origin=E.CHUNK, contents=[E.CHUNK]),
         ),
         rrb.Vertical(

@@ -45,6 +45,20 @@ POLICY_INPUT = "/policy/input"  # the resized images the policy was given, per c
 ROUTING_EXPERTS = "/policy/routing/experts"  # tensor [layer, expert]: tokens routed
 ROUTING_TOKENS = "/policy/routing/tokens"  # tensor [layer, token]: 0 skipped, 1 + expert id
 ROUTING_MODALITY_SHARE = "/policy/routing/modality_share"  # per layer, share to modality experts
+# Every Euler step and draw of each chunk (docs/routing.md), tensors [layer, step, draw, ...]:
+ROUTING_TRACE = "/policy/routing/trace"
+TRACE_SELECTED = f"{ROUTING_TRACE}/selected"  # int16 [layer, step, draw, k]: token ids, ascending
+TRACE_EXPERTS = f"{ROUTING_TRACE}/experts"  # int16 [layer, step, draw, k]: each one's expert
+TRACE_GATE = f"{ROUTING_TRACE}/gate"  # float32 [layer, step, draw, k]: pi of that expert
+TRACE_SCORES = f"{ROUTING_TRACE}/p"  # float32 [layer, step, draw, L_a]: selection scores
+TRACE_Z_MOD = f"{ROUTING_TRACE}/z_mod"  # scalar: the z_mod the chunk was computed with
+TRACE_LAYERS = f"{ROUTING_TRACE}/layers"  # static tensor [layer]: DiT indices (0-based)
+TRACE_SPLIT = f"{ROUTING_TRACE}/expert_split"  # static [n_general, n_modality]: ids below
+# n_general are general experts
+# At the episode's end (static): expert usage share per chunk, each column summing to 1.
+ROUTING_OVER_TIME = "/policy/routing/over_time"
+OVER_TIME_LAYERS = f"{ROUTING_OVER_TIME}/per_layer"  # [layer, expert, chunk]
+OVER_TIME_ALL = f"{ROUTING_OVER_TIME}/all"  # [expert, chunk], over all CoRE layers
 
 
 def policy_input_rgb(cam: str) -> str:

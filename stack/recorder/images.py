@@ -26,6 +26,8 @@ Frames = dict[tuple[str, str], tuple[np.ndarray | None, float]]
 class RecordingConfig:
     image_hz: float | None = 5.0  # full-size camera frames kept at most this often; None: all
     image_cameras: list[str] | None = field(default_factory=lambda: ["cam_high"])  # None: all
+    # a local CoRE-VLA reports every Euler step's and draw's routing (docs/routing.md)
+    routing_trace: bool = True
 
     def __post_init__(self) -> None:
         if self.image_hz is not None and not (math.isfinite(self.image_hz)

@@ -46,6 +46,7 @@ class StepLogger:
         self.states: dict[str, str] = {}  # entity -> last logged state (log changes only)
         self.stamps: dict[str, float | None] = {}  # camera entity -> stamp logged (None: cleared)
         self.routing_styled = False
+        self.usage: list[np.ndarray] = []  # per traced chunk: dispatches [layer, expert]
         self.num_tokens: int | None = None
         self.joint_names: list[str] = []
 
@@ -150,6 +151,7 @@ class StepLogger:
 
     def finish(self, summary: dict[str, Any]) -> None:
         self.buf.send()
+        self._routing_over_time()
         if summary:
             end = summary.get("end_reason", "done")
             self.stream.log(E.SAFETY_EVENTS, rr.TextLog(
@@ -199,6 +201,8 @@ class StepLogger:
                 s.log(E.CHUNK_PATHS, paths)
         if chunk.routing:
             self._routing(chunk.routing)
+        if chunk.routing_trace and chunk.routing_trace.get("layers"):
+            self._trace(chunk.routing_trace)
         for cam, img in ((policy_input or {}).get("images") or {}).items():
             if isinstance(img, np.ndarray) and img.ndim == 3 and img.dtype == np.uint8:
                 s.log(E.policy_input_rgb(cam),
@@ -228,6 +232,46 @@ class StepLogger:
             s.log(E.ROUTING_MODALITY_SHARE, rr.SeriesLines(names=names), static=True)
             self.routing_styled = True
         s.log(E.ROUTING_MODALITY_SHARE, rr.Scalars(share))
+
+    def _trace(self, trace: dict[str, Any]) -> None:
+        """Every Euler step and draw of one chunk, stacked over its CoRE layers."""
+        s, layers = self.stream, trace["layers"]
+        n_exp = int(trace["n_general"]) + int(trace["n_modality"])
+        if not self.usage:  # once: which DiT layers, and how the experts divide
+            s.log(E.TRACE_LAYERS, rr.Tensor(np.array([int(x["layer"]) for x in layers],
+                                                     np.int16), dim_names=["layer"]),
+                  static=True)
+            s.log(E.TRACE_SPLIT, rr.Tensor(np.array([trace["n_general"], trace["n_modality"]],
+                                                    np.int16), dim_names=["kind"]),
+                  static=True)
+        dims = ["layer", "step", "draw", "slot"]
+        experts = np.stack([x["experts"] for x in layers])
+        s.log(E.TRACE_SELECTED, rr.Tensor(np.stack([x["selected"] for x in layers]),
+                                          dim_names=dims))
+        s.log(E.TRACE_EXPERTS, rr.Tensor(experts, dim_names=dims))
+        s.log(E.TRACE_GATE, rr.Tensor(np.stack([x["gate"] for x in layers]), dim_names=dims))
+        s.log(E.TRACE_SCORES, rr.Tensor(np.stack([x["p"] for x in layers]),
+                                        dim_names=["layer", "step", "draw", "token"]))
+        s.log(E.TRACE_Z_MOD, rr.Scalars(float(trace["z_mod"])))
+        use = np.zeros((len(layers), n_exp), np.float32)
+        for i, e in enumerate(experts):
+            use[i] = np.bincount(e.reshape(-1).astype(np.int64), minlength=n_exp)[:n_exp]
+        self.usage.append(use)
+
+    def _routing_over_time(self) -> None:
+        """The experts x time heatmaps (static): each chunk's share of dispatches per
+        expert, per CoRE layer and over all of them (the paper's timeline figure)."""
+        if not self.usage:
+            return
+        use = np.stack(self.usage, axis=-1)  # [layer, expert, chunk]
+        per_layer = use / np.maximum(use.sum(axis=1, keepdims=True), 1.0)
+        total = use.sum(axis=0)
+        self.stream.log(E.OVER_TIME_LAYERS, rr.Tensor(per_layer, dim_names=["layer", "expert",
+                                                                              "chunk"]),
+                        static=True)
+        self.stream.log(E.OVER_TIME_ALL, rr.Tensor(
+            total / np.maximum(total.sum(axis=0, keepdims=True), 1.0),
+            dim_names=["expert", "chunk"]), static=True)
 
     def _ground_truth(self, rec: StepRecord, step: int, t: float) -> None:
         gt = rec.ground_truth

@@ -75,6 +75,7 @@ def _chunk(out: dict, req: Request, usable_step: int, latency_s: float) -> Chunk
         usable_step=usable_step,
         latency_s=latency_s,
         routing=list(out.get("routing") or []),
+        routing_trace=out.get("routing_trace"),
     )
 
 

@@ -20,6 +20,8 @@ class ChunkEvent:
     usable_step: int  # the first step at which the executor may use it
     latency_s: float  # inference latency (simulated or measured)
     routing: list[dict[str, Any]] = field(default_factory=list)  # DESIGN.md section 8
+    # every Euler step's and draw's routing, when the policy was asked for it (policy/README)
+    routing_trace: dict[str, Any] | None = None
 
 
 @dataclass

@@ -85,7 +85,8 @@ def prepare(
     realtime = realtime or cfg.robot.backend == "real"
     ctx = RunContext(cfg=cfg, choice=choice, faults=parsed, depth=depth, realtime=realtime)
     if choice.kind != "scripted":
-        ctx.policy = policies.load(choice, scripted_factory=None, transport=transport)
+        ctx.policy = policies.load(choice, scripted_factory=None, transport=transport,
+                                   trace_routing=cfg.recording.routing_trace)
         _check_cameras(ctx.policy, choice.label, robot, cfg.robot.cameras)
     ctx.extra.update(transport=transport, publish=publish)
     return ctx

@@ -67,9 +67,12 @@ def choose(spec: str | None, task_default: str, task_name: str) -> PolicyChoice:
 
 
 def load(
-    choice: PolicyChoice, *, scripted_factory: Any, seed: int = 0, transport: str = "default"
+    choice: PolicyChoice, *, scripted_factory: Any, seed: int = 0, transport: str = "default",
+    trace_routing: bool = False,
 ) -> Any:
-    """Build the policy; `scripted_factory()` gives the twin's expert (only the twin has one)."""
+    """Build the policy; `scripted_factory()` gives the twin's expert (only the twin has one).
+    `trace_routing`: a local CoRE-VLA reports every Euler step's and draw's routing (a
+    served one cannot: the transport's reply carries the last step's only)."""
     if choice.kind == "scripted":
         if scripted_factory is None:
             raise UserError("--policy scripted needs the twin: use --robot aloha_twin")
@@ -96,9 +99,9 @@ def load(
     torch.set_num_threads(INFERENCE_THREADS)
     try:
         return (
-            policy_pkg.load(choice.spec, seed=seed)
+            policy_pkg.load(choice.spec, seed=seed, trace_routing=trace_routing)
             if choice.kind == "config"
-            else policy_pkg.load(choice.spec)
+            else policy_pkg.load(choice.spec, trace_routing=trace_routing)
         )
     except UserError:
         raise

@@ -76,7 +76,7 @@ def records(n: int, seed: int = 0, replan: int = 8, depth_drop_at: int | None = 
                 }
                 for layer in range(4)
             ]
-            chunk = ChunkEvent(actions, step, step + 2, 0.035, routing)
+            chunk = ChunkEvent(actions, step, step + 2, 0.035, routing, trace(rng, step))
         if depth_drop_at is not None and step == depth_drop_at:
             events.append(Event(t, "z_mod_off", "depth cam_high: no frame"))
         depth_ok = depth_drop_at is None or step < depth_drop_at
@@ -109,3 +109,19 @@ def records(n: int, seed: int = 0, replan: int = 8, depth_drop_at: int | None = 
             subgoals={"grasp_lift": step > n // 2, "fold": False},
             policy_input=None,
         )
+
+
+TRACE_SHAPE = (2, 3, 6)  # Euler steps, draws, selected tokens per layer
+
+
+def trace(rng: np.random.Generator, step: int) -> dict:
+    """A routing trace as policy.Policy(trace_routing=True) reports it: 4 layers."""
+    K, S, k = TRACE_SHAPE
+    sel = np.sort(np.stack([[rng.choice(24, k, replace=False) for _ in range(S)]
+                            for _ in range(K)]), axis=-1)
+    layers = [{"layer": layer, "selected": sel.astype(np.int16),
+               "experts": rng.integers(0, 6, (K, S, k)).astype(np.int16),
+               "gate": rng.uniform(0.2, 1.0, (K, S, k)).astype(np.float32),
+               "p": rng.uniform(0, 1, (K, S, 24)).astype(np.float32)} for layer in range(4)]
+    return {"z_mod": int(step < 30), "steps": K, "samples": S, "num_action_tokens": 24,
+            "n_general": 4, "n_modality": 2, "layers": layers}

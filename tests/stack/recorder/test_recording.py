@@ -110,6 +110,30 @@ def test_chunks_routing_health_and_events(recorded):
     assert rec.steps(E.SAFETY_EVENTS, "TextLog:text")[:2] == [0, DROP_AT]
 
 
+def test_routing_trace_and_its_heatmaps(recorded):
+    _, recs, _, rec = recorded
+    chunks = [r.chunk for r in recs if r.chunk is not None]
+    assert rec.steps(E.TRACE_EXPERTS, "Tensor:data") == [r.step for r in recs if r.chunk]
+    got = rec.column(E.TRACE_EXPERTS, "Tensor:data")[1][0]
+    assert got["shape"] == [4, *episode.TRACE_SHAPE]
+    want = np.stack([x["experts"] for x in chunks[1].routing_trace["layers"]])
+    np.testing.assert_array_equal(np.asarray(got["buffer"]).reshape(got["shape"]), want)
+    p = rec.column(E.TRACE_SCORES, "Tensor:data")[0][0]
+    assert p["shape"] == [4, 2, 3, 24]
+    assert [v[0] for v in rec.column(E.TRACE_Z_MOD, "Scalars:scalars")] == [
+        float(c.routing_trace["z_mod"]) for c in chunks]
+    assert rec.column(E.TRACE_LAYERS, "Tensor:data", index=None)[0][0]["buffer"] == [0, 1, 2, 3]
+    # the experts x time heatmaps: one column per chunk, each a distribution
+    heat = rec.column(E.OVER_TIME_LAYERS, "Tensor:data", index=None)[0][0]
+    assert heat["shape"] == [4, 6, len(chunks)]
+    h = np.asarray(heat["buffer"]).reshape(heat["shape"])
+    np.testing.assert_allclose(h.sum(axis=1), 1.0, rtol=1e-6)
+    counts = np.bincount(want[0].reshape(-1), minlength=6)
+    np.testing.assert_allclose(h[0, :, 1], counts / counts.sum(), rtol=1e-6)
+    total = rec.column(E.OVER_TIME_ALL, "Tensor:data", index=None)[0][0]
+    assert total["shape"] == [6, len(chunks)]
+
+
 def test_layout_and_metadata_are_in_the_file(recorded):
     path, _, _, rec = recorded
     assert len(rec.blueprints) == 1
