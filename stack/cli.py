@@ -171,6 +171,20 @@ def _add_eval(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
+def _add_results(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--spec", required=True, metavar="FILE",
+                   help="the table's spec: rows, tasks, seeds, the paper's numbers "
+                   "(configs/results/*.yaml)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="folder of the cells' reports (DIR/<task>/<row>/eval.json)")
+    p.add_argument("--markdown", default=None, metavar="PATH.md",
+                   help="where the table goes, its plot beside it (default: DIR/results.md)")
+    p.add_argument("--resume", action="store_true",
+                   help="go on with the results run in --out: the rollouts it lacks")
+    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                   help="episodes in parallel over processes (default: number of cores)")
+
+
 def _add_demos(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", default="aloha_twin", metavar="NAME",
                    help="robot config name (a twin)")
@@ -383,6 +397,10 @@ COMMANDS: tuple[Command, ...] = (
     Command("eval", "evaluate a policy over many seeded episodes", _add_eval,
             "stack.commands.evaluate:eval_command",
             "stack eval --task pick_vegetables --policy scripted --episodes 6 --workers 2"),
+    Command("results", "the results table: every row of a spec on the same seeds, paired",
+            _add_results, "stack.commands.results:results_command",
+            "stack results --spec configs/results/paper_table.yaml --out runs/results "
+            "--markdown docs/results.md"),
     Command("demos", "scripted demonstrations from the twin, as a dataset", _add_demos,
             "stack.commands.demos:demos_command",
             "stack demos --task fold --episodes 200 --seed 0 --out data/fold"),

@@ -65,7 +65,7 @@ def eval_command(args: argparse.Namespace) -> int:
         raise UserError("--json prints one JSON object and nothing else: give --json or "
                         "--table (eval.md beside eval.json has the table either way)")
     ctx = assemble.prepare(**kwargs)  # validates everything before any work starts
-    variants = _variants(ctx, kwargs, args)
+    variants = fabric_variants(ctx, kwargs, args.fabrics)
     with output_folder(Path(args.out)) as root:
         return _evaluate(ctx, variants, root, args)
 
@@ -74,11 +74,11 @@ def eval_command(args: argparse.Namespace) -> int:
 Variant = tuple[str | None, assemble.RunContext, dict[str, Any]]
 
 
-def _variants(ctx: assemble.RunContext, kwargs: dict[str, Any],
-              args: argparse.Namespace) -> list[Variant]:
-    """The settings the seeds run on: one, or with --fabrics one per fabric (each prepared
-    and so checked before any episode runs)."""
-    if args.fabrics is None:
+def fabric_variants(ctx: assemble.RunContext, kwargs: dict[str, Any],
+                    selection: str | None) -> list[Variant]:
+    """The settings the seeds run on: one, or with a fabric selection (--fabrics) one per
+    fabric (each prepared and so checked before any episode runs)."""
+    if selection is None:
         return [(ctx.cfg.task.fabric, ctx, kwargs)]
     from stack.setup import fabrics
 
@@ -88,28 +88,32 @@ def _variants(ctx: assemble.RunContext, kwargs: dict[str, Any],
     if any(o.startswith("task.fabric=") for o in kwargs["overrides"]):
         raise UserError("--fabrics and --set task.fabric both choose the cloth: give one")
     out = []
-    for name in fabrics.select(args.fabrics):
+    for name in fabrics.select(selection):
         kw = dict(kwargs, overrides=[*kwargs["overrides"], f"task.fabric={name}"])
         out.append((name, assemble.prepare(**kw), kw))
     return out
 
 
-def _settings(ctx: assemble.RunContext, variants: list[Variant],
-              args: argparse.Namespace) -> dict[str, Any]:
-    fabrics = [name for name, _, _ in variants] if args.fabrics is not None else None
-    return {"task": ctx.task_name, "robot": args.robot, "policy": ctx.policy_label,
-            "policy_note": ctx.policy_note, "depth": args.depth, "faults": list(args.fault),
-            "overrides": scene_overrides(args),
-            "seeds": [args.seed, args.seed + args.episodes - 1],
-            "episodes_planned": args.episodes * len(variants), "fabrics": fabrics}
+def settings(ctx: assemble.RunContext, variants: list[Variant], kwargs: dict[str, Any],
+             seed: int, episodes: int, by_fabric: bool) -> dict[str, Any]:
+    """What an evaluation is (eval.json's settings; --resume goes on only with the same):
+    `kwargs` its prepare() keywords, `by_fabric` whether it ran a fabric selection."""
+    fabrics = [name for name, _, _ in variants] if by_fabric else None
+    return {"task": ctx.task_name, "robot": kwargs["robot"], "policy": ctx.policy_label,
+            "policy_note": ctx.policy_note, "depth": "on" if kwargs["depth"] else "off",
+            "faults": list(kwargs["faults"]), "overrides": list(kwargs["overrides"]),
+            "seeds": [seed, seed + episodes - 1],
+            "episodes_planned": episodes * len(variants), "fabrics": fabrics}
 
 
 def _open_log(ctx: assemble.RunContext, variants: list[Variant], root: Path,
               args: argparse.Namespace) -> EvalLog:
-    settings = _settings(ctx, variants, args)
+    base = {**variants[0][2], "overrides": scene_overrides(args)}  # without the fabric
+    settings_ = settings(ctx, variants, base, args.seed, args.episodes,
+                         args.fabrics is not None)
     if not args.resume:
-        return EvalLog(new_dir(root, f"eval_{{stamp}}_{ctx.task_name}"), settings)
-    log = unfinished(root, settings)
+        return EvalLog(new_dir(root, f"eval_{{stamp}}_{ctx.task_name}"), settings_)
+    log = unfinished(root, settings_)
     if log is None:
         raise UserError(f"--resume: {root} holds no unfinished evaluation of these settings "
                         "(task, robot, policy, depth, faults, --set, seeds, fabrics): run "

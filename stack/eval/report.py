@@ -45,6 +45,8 @@ def row(summary: dict[str, Any]) -> dict[str, Any]:
         "measures": summary["measures"],
         "variation": summary.get("variation", {}),
         "steps": summary["steps"],
+        # share of steps with z_mod = 1 (the results' modality analysis draws score by it)
+        "depth_available_fraction": summary.get("depth_available_fraction"),
         "wall_time_s": summary.get("wall_time_s"),
         "end_reason": summary.get("end_reason"),
         "safety_events": len(summary["safety_events"]),

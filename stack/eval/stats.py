@@ -1,4 +1,6 @@
-"""Small statistics for evaluation reports."""
+"""Small statistics for evaluation reports: a success rate's Wilson interval, a mean's
+Student's t interval, and the paired comparisons of two policies on the same seeds
+(exact McNemar for success, the t interval of the per-seed score difference)."""
 
 from __future__ import annotations
 
@@ -47,6 +49,31 @@ def mean_interval(values: list[float],
     if bounds is not None:
         lo, hi = max(lo, bounds[0]), min(hi, bounds[1])
     return (lo, hi)
+
+
+def mcnemar_exact(a_only: int, b_only: int) -> float:
+    """Two-sided exact McNemar p-value: of the rollouts where exactly one of two policies
+    succeeded on the same seed, `a_only` went to A and `b_only` to B; under "no difference"
+    each is Binomial(a_only + b_only, 1/2). Exact, since the discordant counts at the n
+    we run (tens) are far too small for the chi-square approximation."""
+    if a_only < 0 or b_only < 0:
+        raise ValueError(f"discordant counts must be >= 0, got {a_only} and {b_only}")
+    n, k = a_only + b_only, min(a_only, b_only)
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2**n
+    return min(1.0, 2 * tail)
+
+
+def paired_difference(a: list[float], b: list[float]) -> tuple[float, tuple[float, float]]:
+    """Mean of a[i] - b[i] (two policies' scores on the same seeds) with its Student's t 95%
+    interval: pairing removes the seed-to-seed spread both share."""
+    if len(a) != len(b):
+        raise ValueError(f"paired values must match one to one, got {len(a)} and {len(b)}")
+    diffs = [x - y for x, y in zip(a, b, strict=True)]
+    if not diffs:
+        return 0.0, (0.0, 0.0)
+    return sum(diffs) / len(diffs), mean_interval(diffs)
 
 
 def percentile(values: list[float], q: float) -> float:

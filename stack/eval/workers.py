@@ -4,11 +4,15 @@ One pool for all of them: `parallel_map` runs a module-level function over items
 spawned processes (one torch thread each) and yields results as they finish. An
 episode depends only on its seed, so a result is the same whichever worker ran it and
 in whatever order. `run_seeds` is the common case: each worker prepares its run
-context once (configs, policy) and then runs whole episodes.
+context once (configs, policy) and then runs whole episodes. `run_jobs` runs episodes of
+many settings (a results table's cells) over one pool, each worker preparing a setting
+when its first episode comes and keeping the few it used last.
 """
 
 from __future__ import annotations
 
+import functools
+import json
 import multiprocessing as mp
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -72,3 +76,27 @@ def run_seeds(
     items = [(s,) for s in seeds]
     for i, result in parallel_map(_one, items, workers, _init, (prepare_kwargs, fn)):
         yield seeds[i], result
+
+
+# A worker keeps the settings it used last: jobs come cell by cell, so a small cache hits
+# and a long table does not hold every policy at once.
+@functools.lru_cache(maxsize=4)
+def _prepared(kwargs_json: str) -> assemble.RunContext:
+    return assemble.prepare(**json.loads(kwargs_json))
+
+
+def _job(fn: EpisodeFn, kwargs_json: str, seed: int) -> dict[str, Any]:
+    return fn(_prepared(kwargs_json), seed)
+
+
+def run_jobs(jobs: Sequence[tuple[dict[str, Any], int]], fn: EpisodeFn,
+             workers: int) -> Iterator[tuple[int, dict[str, Any]]]:
+    """Yield (index, result) as the episodes `jobs` name, (prepare() keywords, seed) each,
+    finish; one pool for all of them (a pool per setting would pay the workers' start,
+    seconds each, per cell). `fn` must be a module-level function (or a partial of one)."""
+    items = [(fn, json.dumps(kw, sort_keys=True), seed) for kw, seed in jobs]
+    if workers <= 1 or len(items) <= 1:
+        for i, item in enumerate(items):
+            yield i, _job(*item)
+        return
+    yield from parallel_map(_job, items, workers)
