@@ -15,6 +15,9 @@ from stack.eval.report import key
 from stack.eval.spec import MIN_ROLLOUTS, ResultsSpec, TaskEntry
 from stack.eval.stats import mcnemar_exact, paired_difference
 
+# A row with depth on and no fault that saw depth less often than this is flagged: its
+# numbers are not a with-depth result.
+DEPTH_SEEN = 0.9
 # (task id, row id) -> that cell's report, or None while it has not started
 Reports = dict[tuple[str, str], dict[str, Any] | None]
 
@@ -69,19 +72,29 @@ def _legend(spec: ResultsSpec) -> list[str]:
 
 def _task_table(spec: ResultsSpec, task: TaskEntry, reports: Reports) -> list[str]:
     paper = spec.paper
-    head = "| row | n | score (95% CI) | SR % (95% CI) |"
+    head = "| row | n | score (95% CI) | SR % (95% CI) | depth % |"
     if paper:
         head += " paper score / SR |"
     out = [f"## {task.label} (`{task.task}`"
            + (f", fabrics `{task.fabrics}`" if task.fabrics else "") + ")", "",
            head, "|" + "---|" * (head.count("|") - 1)]
+    unseen = []
     for row in spec.rows:
         r = reports.get((task.id, row.id))
-        cells = [row.label, *_rates(r)]
+        share = depth_share(r)
+        cells = [row.label, *_rates(r), "-" if share is None else f"{100 * share:.0f}"]
         if paper:
             p = paper.rows.get(row.id, {}).get(task.id)
             cells.append(f"{p[0]:g} / {p[1]:g}" if p else "-")
         out.append("| " + " | ".join(cells) + " |")
+        if row.depth and not row.faults and share is not None and share < DEPTH_SEEN:
+            unseen.append(f"{row.id} ({100 * share:.0f}%)")
+    out += ["", "depth %: control steps with depth available to the policy (z_mod = 1), "
+            "mean over the rollouts."]
+    if unseen:
+        out += ["", f"**Depth on, but the policy mostly ran without it: {', '.join(unseen)}. "
+                "The depth monitor turned z_mod off; `stack run --seed S` with the row's "
+                "settings shows why in its safety events.**"]
     if paper:
         out += ["", f"Paper: {paper.note}"]
     return [*out, ""]

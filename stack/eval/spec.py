@@ -16,8 +16,20 @@ from typing import Literal
 
 from stack import config
 
-# A row's depth model -> the twin's depth_noise.model: "truth" is the renderer's clean depth.
-DEPTH_MODELS = {"pseudo": "pseudo", "camera": "camera", "truth": "clean"}
+# A row's depth model -> the twin's depth noise (twin/depth_noise.py DepthNoise), as --sets.
+# "truth" is the renderer's depth where the camera can read (its 0.07-3 m range), with
+# none of its noise, edge, dark, far or speckle losses: the renderer's raw `clean` depth
+# reports the fingers 3 cm from a wrist camera, which the depth monitor rightly fails
+# (robots/aloha/README.md), so a `clean` row would run with z_mod = 0 throughout.
+_NOISELESS = ("axial_noise", "quantization", "edge_dropout", "edge_noise", "dark_dropout",
+              "far_dropout", "speckle_dropout")
+_MODEL = "robot.twin.depth_noise.model"
+DEPTH_MODELS = {
+    "pseudo": [f"{_MODEL}=pseudo"],
+    "camera": [f"{_MODEL}=camera"],
+    "truth": [f"{_MODEL}=camera",
+              *(f"robot.twin.depth_noise.params.{k}=0.0" for k in _NOISELESS)],
+}
 # The issue's bar: at fewer rollouts per cell an interval cannot separate the rows.
 MIN_ROLLOUTS = 40
 _ID = re.compile(r"[a-z][a-z0-9_]*")
@@ -62,10 +74,8 @@ class Row:
 
     def set_overrides(self) -> list[str]:
         """The `--set`s that make this row: its depth model, then its own."""
-        if self.depth_model is None:
-            return list(self.overrides)
-        return [f"robot.twin.depth_noise.model={DEPTH_MODELS[self.depth_model]}",
-                *self.overrides]
+        model = DEPTH_MODELS[self.depth_model] if self.depth_model else []
+        return [*model, *self.overrides]
 
 
 @dataclass(frozen=True)
