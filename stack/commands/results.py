@@ -14,6 +14,7 @@ whenever a cell finishes and at the end.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import shlex
@@ -98,8 +99,23 @@ def _prepare(spec: spec_mod.ResultsSpec, where: str) -> list[Planned]:
                     "fabrics)")
             cell_settings = settings(ctx, variants, kwargs, spec.seed, spec.episodes_of(task),
                                      task.fabrics is not None)
+            cell_settings["policy_digest"] = _digest(ctx)
             out.append((task, row, variants, cell_settings))
     return out
+
+
+def _digest(ctx: assemble.RunContext) -> str | None:
+    """The checkpoint's files, hashed: a checkpoint retrained at the same path is another
+    row, which --resume must not mix into the old one's rollouts."""
+    if ctx.choice.kind != "checkpoint":
+        return None  # a config name is its seeded init; scripted is the expert
+    path = Path(ctx.choice.spec)
+    files = sorted(p for p in path.iterdir() if p.is_file()) if path.is_dir() else [path]
+    h = hashlib.sha256()
+    for f in files:
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def _open(planned: list[Planned], root: Path, spec: spec_mod.ResultsSpec,
@@ -123,7 +139,8 @@ def _open(planned: list[Planned], root: Path, spec: spec_mod.ResultsSpec,
             except (OSError, ValueError):
                 raise UserError(f"--resume: {path} cannot be read: delete that cell's folder "
                                 "to run it again") from None
-            changed = [k for k in SETTINGS if doc.get(k) != cell_settings.get(k)]
+            changed = [k for k in (*SETTINGS, "policy_digest")
+                       if doc.get(k) != cell_settings.get(k)]
             if changed:
                 raise UserError(f"--resume: cell {task.id}/{row.id} in {root} ran with other "
                                 f"settings ({', '.join(changed)}): give another --out, or "

@@ -19,7 +19,7 @@ def plot(spec: ResultsSpec, reports: Reports, path: Path) -> Path | None:
     """Write the PNG at `path`; None (nothing written) when no curve row has run yet."""
     assert spec.modality is not None
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    drawn = False
+    drawn, named = False, set()
     for i, task in enumerate(spec.tasks):
         points = []
         for rid in spec.modality.curve:
@@ -37,17 +37,20 @@ def plot(spec: ResultsSpec, reports: Reports, path: Path) -> Path | None:
                [p[3] - y for y, p in zip(ys, points, strict=True)]]
         ax.errorbar(xs, ys, yerr=err, marker="o", capsize=3, color=f"C{i}", label=task.label)
         for x, y, *_, rid in points:
-            ax.annotate(rid, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
+            if rid not in named:  # each row named once, by its first task's point
+                named.add(rid)
+                ax.annotate(rid, (x, y), textcoords="offset points", xytext=(4, 4),
+                            fontsize=7)
         drawn = True
     if not drawn:
         plt.close(fig)
         return None
     ax.set_xlim(-5, 105)
-    ax.set_ylim(0, 100)
+    ax.set_ylim(-3, 103)  # a point at 0 or 100 shows whole
     ax.set_xlabel("control steps with depth available (z_mod = 1), % (mean per row)")
     ax.set_ylabel("mean score (95% t interval)")
     ax.set_title("score against the share of frames with depth", fontsize=10)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
     fig.savefig(tmp, dpi=110)

@@ -212,7 +212,11 @@ def _score(r: dict[str, Any] | None) -> str:
 def _appendix(spec: ResultsSpec, task: TaskEntry, reports: Reports) -> list[str]:
     by_row = {row.id: {key(x): x for x in (reports.get((task.id, row.id)) or {}).get(
         "per_episode", [])} for row in spec.rows}
-    keys = sorted({k for rows in by_row.values() for k in rows})
+    # by fabric in the selection's order (as each cell's report), then by seed
+    mine = [reports.get((task.id, row.id)) for row in spec.rows]
+    order = {f: i for r in mine if r for i, f in enumerate(r.get("fabrics") or [])}
+    keys = sorted({k for rows in by_row.values() for k in rows},
+                  key=lambda k: (order.get(k[0], -1), k[1]))
     fabric = task.fabrics is not None
     head = "| seed |" + (" fabric |" if fabric else "") + "".join(
         f" {row.id} |" for row in spec.rows)

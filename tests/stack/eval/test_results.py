@@ -157,9 +157,23 @@ def test_ground_truth_depth_is_the_renderers_within_the_cameras_range():
 
 
 def test_a_small_table_runs_refuses_a_rerun_and_resumes(tmp_path, capsys):
-    """Three rows on two seeds, in this process; then a lost rollout comes back with
-    --resume on two workers, the others untouched; a changed spec is refused."""
-    spec = _write_spec(tmp_path / "spec.yaml")
+    """Three rows on two seeds (two of them a random-weight checkpoint), in this process;
+    then two lost rollouts come back with --resume on two workers, the others untouched;
+    a changed spec, or the checkpoint trained on at the same path, is refused."""
+    import torch
+
+    import policy
+
+    model = policy.load("core_tiny").model
+    ck = policy.save_checkpoint(model, tmp_path / "ck")
+    rows = [
+        {"id": "nodepth", "label": "no depth", "policy": str(ck), "depth": False},
+        {"id": "drop", "label": "depth lost", "policy": "core_tiny", "depth": True,
+         "depth_model": "camera", "faults": ["depth:*:drop@0.2"]},
+        {"id": "truth", "label": "true depth", "policy": str(ck), "depth": True,
+         "depth_model": "truth"},
+    ]
+    spec = _write_spec(tmp_path / "spec.yaml", rows=rows)
     out, table = tmp_path / "out", tmp_path / "docs" / "results.md"
     argv = ["results", "--spec", str(spec), "--out", str(out), "--markdown", str(table),
             "--workers", "1"]
@@ -196,9 +210,17 @@ def test_a_small_table_runs_refuses_a_rerun_and_resumes(tmp_path, capsys):
         json.loads(truth_before)["per_episode"])
     capsys.readouterr()
 
-    _write_spec(spec, seed=71000)
+    assert json.loads((out / "veg" / "nodepth" / "eval.json").read_text())["policy_digest"]
+
+    _write_spec(spec, rows=rows, seed=71000)
     assert main([*argv, "--resume"]) == 2
     assert "cell veg/nodepth" in capsys.readouterr().err
+    _write_spec(spec, rows=rows)
+    with torch.no_grad():
+        next(model.parameters()).add_(1.0)  # trained on: other weights at the same path
+    policy.save_checkpoint(model, ck)
+    assert main([*argv, "--resume"]) == 2
+    assert "ran with other settings (policy_digest)" in capsys.readouterr().err
 
 
 def test_too_few_rollouts_per_cell_is_refused_before_any_episode(tmp_path, capsys):
