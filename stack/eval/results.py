@@ -46,6 +46,8 @@ def markdown(spec: ResultsSpec, reports: Reports, *, command: str, plot: str | N
     lines += _legend(spec)
     for task in spec.tasks:
         lines += _task_table(spec, task, reports)
+        lines += _subgoals(spec, task, reports)
+        lines += _fabrics(spec, task, reports)
         lines += _comparisons(spec, task, reports)
     if spec.modality is not None:
         lines += _modality(spec, reports, plot)
@@ -97,6 +99,41 @@ def _task_table(spec: ResultsSpec, task: TaskEntry, reports: Reports) -> list[st
                 "settings shows why in its safety events.**"]
     if paper:
         out += ["", f"Paper: {paper.note}"]
+    return [*out, ""]
+
+
+def _subgoals(spec: ResultsSpec, task: TaskEntry, reports: Reports) -> list[str]:
+    """Which subgoal each row reaches, of the rollouts it ran: where a row falls short."""
+    names: list[str] = []  # in the scorer's order, as a rollout lists them
+    for row in spec.rows:
+        r = reports.get((task.id, row.id))
+        for x in _ran(r) if r else []:
+            names += [n for n in x["subgoals"] if n not in names]
+    if not names:
+        return []
+    out = ["Subgoals reached, of the rollouts that ran:", "",
+           "| row | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for row in spec.rows:
+        rates = (reports.get((task.id, row.id)) or {}).get("subgoal_rates", {})
+        cells = [f"{rates[n]['done']}/{rates[n]['of']}" if n in rates else "-" for n in names]
+        out.append(f"| {row.id} | " + " | ".join(cells) + " |")
+    return [*out, ""]
+
+
+def _fabrics(spec: ResultsSpec, task: TaskEntry, reports: Reports) -> list[str]:
+    """Per fabric of the selection, each row's score and SR: which cloth a row misses on."""
+    cells = {row.id: reports.get((task.id, row.id)) for row in spec.rows}
+    names = next((r["fabrics"] for r in cells.values() if r and r.get("fabrics")), None)
+    if not names:
+        return []
+    out = ["Per fabric (each on the same seeds), score / SR %:", "",
+           "| row | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for rid, r in cells.items():
+        per = (r or {}).get("per_fabric", {})
+        shown = [f"{per[f]['mean_score']:.0f} / {100 * per[f]['success_rate']:.0f}"
+                 if per.get(f) and per[f]["episodes"] > per[f]["errors"] else "-"
+                 for f in names]
+        out.append(f"| {rid} | " + " | ".join(shown) + " |")
     return [*out, ""]
 
 

@@ -142,6 +142,7 @@ def test_the_table_pairs_rows_seed_by_seed(tmp_path):
     assert "| 6 | err | . | . |" in text and "| 0 | 2/2, 100 | . | 2/2, 100 |" in text
     assert "![score against the share of frames with depth](x.png)" in text
     assert "mostly ran without it" not in text
+    assert "| truth | 6/6 | 5/6 |" in text and "| drop | - | - |" in text  # subgoals a, b
     # a with-depth row whose depth the monitor refused is said, not passed off as with depth
     blind = _report([{**r, "depth_available_fraction": 0.0} for r in truth["per_episode"]], 6)
     text = markdown(spec, {**reports, ("veg", "truth"): blind}, command="c", plot=None)
@@ -229,3 +230,20 @@ def test_too_few_rollouts_per_cell_is_refused_before_any_episode(tmp_path, capsy
     err = capsys.readouterr().err
     assert "cell veg/nodepth has 2 rollouts, fewer than min_rollouts 40" in err
     assert not (tmp_path / "out").exists()  # nothing half-written
+
+
+def test_a_fabric_task_shows_each_fabric(tmp_path):
+    spec = spec_mod.load(_write_spec(
+        tmp_path / "spec.yaml", episodes=1,
+        tasks=[{"id": "fab", "task": "fold", "label": "Fabrics", "fabrics": "red,cream"}],
+        paper=None))
+    settings = {"task": "fold", "robot": "aloha_twin", "policy": "p", "policy_note": "",
+                "depth": "on", "faults": [], "overrides": [], "seeds": [0, 0],
+                "episodes_planned": 2, "fabrics": ["red", "cream"]}
+    doc = report(settings, [_row(0, True, 100.0, "red"), _row(0, False, 50.0, "cream")], 1.0)
+    text = markdown(spec, {("fab", "truth"): doc, ("fab", "nodepth"): None,
+                           ("fab", "drop"): None}, command="c", plot=None)
+    assert "| row | red | cream |" in text and "| truth | 100 / 100 | 50 / 0 |" in text
+    assert "| nodepth | - | - |" in text
+    # the appendix in the selection's order, not the alphabet's
+    assert text.index("| 0 | red |") < text.index("| 0 | cream |")
