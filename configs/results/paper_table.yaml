@@ -5,12 +5,16 @@
 # The checkpoints below are the ones issue #22 item 3 ships (one multi-task CoRE-VLA, the
 # dense baseline, the naive-depth model); until they are under policy/weights/ the
 # command stops at its first cell with one line naming the missing checkpoint.
-# Cost: 9 rows x 3 tasks x 40 rollouts = 1080 episodes.
+# Cost: 9 rows x 3 tasks x 40 rollouts = 1080 episodes; at the 15-77 s of wall time per
+# rollout twin/README.md measures for the shipped policy (2 cores, loaded), some 5-12 h
+# over 2 workers: an estimate, not measured with these checkpoints. --resume goes on
+# after a stop, rollout by rollout.
 title: CoRE-VLA on the twin benchmark (issue 22)
 robot: aloha_twin
-# Fresh seeds: demonstrations count from 0, `stack eval` from 10000, and 20000-20019,
-# 30000-30019, 40000+, 52000-52005 and 60000-60007 informed earlier choices
-# (docs/training.md, twin/README.md); nothing has looked at 70000 on.
+# Fresh seeds: demonstrations count from 0, `stack eval` from 10000, and the seeds the
+# docs name up to 64005 (docs/training.md, twin/README.md: checkpoint choices, expert
+# tuning, the fabric baseline) informed earlier choices; nothing has looked at 70000 on.
+# Keep choosing on seeds below it: a table seed looked at before a choice is not fresh.
 seed: 70000
 episodes: 40          # per cell; the fabric task runs 4 seeds on each of its 10 fabrics
 min_rollouts: 40      # the issue's bar: intervals that can tell the rows apart
