@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from stack.commands.common import output_folder
-from stack.commands.evaluate import Variant, eval_episode, fabric_variants, settings
+from stack.commands.evaluate import eval_episode, fabric_variants, settings
 from stack.config import to_dict
 from stack.errors import UserError
 from stack.eval import spec as spec_mod
@@ -39,15 +39,19 @@ from stack.setup import assemble
 SPEC_COPY = "spec.json"  # the spec a results folder was made from, as read
 
 
-# One cell before its log opens: its task, row, fabric variants and eval.json settings
-Planned = tuple[spec_mod.TaskEntry, spec_mod.Row, list[Variant], dict[str, Any]]
+# A cell's settings to run: its fabric (or None) and prepare() keywords. Not the prepared
+# context: a table's hundred of them, each with its policy loaded, would be gigabytes; the
+# workers prepare what they run (stack/eval/workers.py run_jobs).
+Setting = tuple[str | None, dict[str, Any]]
+# One cell before its log opens: its task, row, settings and eval.json settings
+Planned = tuple[spec_mod.TaskEntry, spec_mod.Row, list[Setting], dict[str, Any]]
 
 
 @dataclass
 class Cell:
     task: spec_mod.TaskEntry
     row: spec_mod.Row
-    variants: list[Variant]
+    variants: list[Setting]
     log: EvalLog
     seeds: list[int]
     report: dict[str, Any] | None = None  # the newest eval.json it wrote
@@ -60,7 +64,7 @@ class Cell:
     def missing(self) -> list[tuple[dict[str, Any], int]]:
         """The (prepare() keywords, seed) of the rollouts this cell still lacks."""
         done = self.log.done()
-        return [(kw, s) for fabric, _, kw in self.variants for s in self.seeds
+        return [(kw, s) for fabric, kw in self.variants for s in self.seeds
                 if (fabric or "", s) not in done]
 
     def add(self, summary: dict[str, Any]) -> None:
@@ -100,7 +104,7 @@ def _prepare(spec: spec_mod.ResultsSpec, where: str) -> list[Planned]:
             cell_settings = settings(ctx, variants, kwargs, spec.seed, spec.episodes_of(task),
                                      task.fabrics is not None)
             cell_settings["policy_digest"] = _digest(ctx)
-            out.append((task, row, variants, cell_settings))
+            out.append((task, row, [(name, kw) for name, _, kw in variants], cell_settings))
     return out
 
 
