@@ -305,8 +305,12 @@ def _add_emulate(p: argparse.ArgumentParser) -> None:
                    help="a wire fault, timed from the stack's first command: "
                    "bus:ARM:drop=P@a-b, bus:ARM:corrupt=P@a-b, bus:ARM:unplug@a-b, "
                    "servo:ARM:ID:silent@a-b, servo:ARM:ID:overload@a (repeatable)")
-    p.add_argument("--camera-hz", type=float, default=10.0, metavar="HZ",
-                   help="frames per second the twin renders for the cameras (0: none)")
+    p.add_argument("--camera-hz", type=float, default=30.0, metavar="HZ",
+                   help="frames per second the twin renders for the cameras, as ALOHA's "
+                   "run (default 30; 0: none)")
+    p.add_argument("--no-depth", action="store_true",
+                   help="colour cameras only (default: each camera also a 16-bit depth "
+                   "camera, as a RealSense D405)")
     p.add_argument("--camera-size", type=_positive_int, default=96, metavar="PX",
                    help="the rendered frames' side in pixels (default 96)")
     p.add_argument("--duration", type=float, default=None, metavar="S",

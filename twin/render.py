@@ -75,28 +75,37 @@ class CameraRenderer:
         self.near = float(model.vis.map.znear * extent)
         self.far = float(model.vis.map.zfar * extent)
 
-    def render(self, data: mujoco.MjData) -> dict[str, tuple[np.ndarray | None, np.ndarray | None]]:
+    def render(
+        self, data: mujoco.MjData, cameras: tuple[str, ...] | None = None
+    ) -> dict[str, tuple[np.ndarray | None, np.ndarray | None]]:
         """Clean frames: rgb uint8[H,W,3] and depth float32[H,W] in metres (z along the optical
-        axis; the far plane, 5 m, where nothing is hit). Disabled streams are None."""
-        return {
-            cam: self._view(data, i, first=(i == 0)) for i, cam in enumerate(self.config.cameras)
-        }
+        axis; the far plane, 5 m, where nothing is hit). Disabled streams are None.
+        `cameras`: only these (the same pixels as a full render gives them)."""
+        names = self.config.cameras
+        if cameras is None:
+            return {cam: self._view(data, i, first=(i == 0)) for i, cam in enumerate(names)}
+        self._cam.fixedcamid = self._cam_ids[0]  # the scene as a full render builds it
+        self._scene_from(data)
+        return {cam: self._view(data, self._index(cam), first=False) for cam in cameras}
 
     def render_camera(
         self, data: mujoco.MjData, cam: str
     ) -> tuple[np.ndarray | None, np.ndarray | None]:
         """One camera's clean frames, the same pixels as `render` gives for it."""
+        i = self._index(cam)
+        if i > 0:  # the scene as `render` builds it (from the first view), then this camera
+            self._cam.fixedcamid = self._cam_ids[0]
+            self._scene_from(data)
+        return self._view(data, i, first=i == 0)
+
+    def _index(self, cam: str) -> int:
         try:
-            i = self.config.cameras.index(cam)
+            return self.config.cameras.index(cam)
         except ValueError:
             raise ValueError(
                 f"camera {cam!r} is not rendered: this renderer has "
                 f"{', '.join(self.config.cameras)}"
             ) from None
-        if i > 0:  # the scene as `render` builds it (from the first view), then this camera
-            self._cam.fixedcamid = self._cam_ids[0]
-            self._scene_from(data)
-        return self._view(data, i, first=i == 0)
 
     def _view(
         self, data: mujoco.MjData, i: int, first: bool

@@ -93,6 +93,9 @@ class RealBackend:
         self.invalid_readings = 0  # joint readings dropped: junk, NaN, stamped in the future
         self.invalid_frames = 0  # camera streams dropped: junk, wrong shape, bad stamp
         self.last_error = ""  # why the joint link last failed
+        # the driver's own message for the last call that failed since a reply came: a
+        # timeout or a busy channel after it keeps it, so the event says what happened
+        self.driver_error = ""
         self.last_camera_error = ""  # why a camera last failed (the link does not depend on it)
 
     # ---- life cycle -----------------------------------------------------------------------
@@ -352,6 +355,7 @@ class RealBackend:
     def _accept(self, reading: JointReading) -> None:
         self._last = reading
         self._last_reply = self.now()
+        self.driver_error = ""
 
     def _valid_reading(self, out) -> JointReading | None:
         """`out` as a clean JointReading, or None (with the reason in last_error): a dropped
@@ -372,11 +376,13 @@ class RealBackend:
     def _miss(self, status: str, out) -> None:
         self.missed_replies += 1
         if status == "error":
-            self.last_error = _one_line(out)
-        elif status == "timeout":
-            self.last_error = f"driver call timed out after {self.real.reply_timeout_s:g} s"
+            self.last_error = self.driver_error = _one_line(out)
+            return
+        if status == "timeout":
+            why = f"driver call timed out after {self.real.reply_timeout_s:g} s"
         else:
-            self.last_error = "driver still busy with an unanswered call"
+            why = "driver still busy with an unanswered call"
+        self.last_error = why + (f" (after: {self.driver_error})" if self.driver_error else "")
 
 
 def _joint_problem(out, now: float) -> str:

@@ -27,7 +27,7 @@ def emulate_command(args: argparse.Namespace) -> int:
     folder = Path(args.dir) if args.dir else Path(tempfile.mkdtemp(prefix="aloha-emu-"))
     emu, twin = make_emulator(args.task, folder, physics=args.physics, seed=args.seed,
                               faults=args.fault, camera_hz=args.camera_hz,
-                              camera_size=args.camera_size)
+                              camera_size=args.camera_size, depth=not args.no_depth)
     signal.signal(signal.SIGTERM, lambda *_: emu.request_stop())
     signal.signal(signal.SIGUSR1, lambda *_: print(json.dumps(emu.status()), flush=True))
     printer = threading.Thread(target=_print_events, args=(emu,), daemon=True)

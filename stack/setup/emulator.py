@@ -1,6 +1,7 @@
 """An emulated ALOHA (robots/aloha/emulator) from the stack's configs: its physics the twin
 of a task (as `stack run --robot aloha_twin` builds it) or the servos' own response, its
-leaders replaying the twin's scripted expert as a teleoperator's hands would."""
+leaders replaying the twin's scripted expert as a teleoperator's hands would, its cameras
+drawn from the twin off the physics thread."""
 
 from __future__ import annotations
 
@@ -10,45 +11,45 @@ import numpy as np
 
 from robots.aloha.emulator.aloha import EmulatedAloha
 from robots.aloha.emulator.physics import REAL, ServoPhysics, TwinPhysics
+from robots.aloha.emulator.twin_cameras import TwinCameras
 from stack.errors import UserError
 from stack.setup.robots import make_backend
 from stack.setup.run_config import load_run_config
+from twin.depth_noise import DepthNoise
 
 
 def make_emulator(task: str, folder: Path, *, physics: str = "twin", seed: int = 0,
-                  faults: list[str] = (), camera_hz: float = 10.0, camera_size: int = 96
-                  ) -> tuple[EmulatedAloha, object | None]:
+                  faults: list[str] = (), camera_hz: float = 30.0, camera_size: int = 96,
+                  depth: bool = True) -> tuple[EmulatedAloha, object | None]:
     """(the emulated robot, not started; the twin behind it or None). With the twin and
-    camera_hz > 0, its cameras (RGB; no depth camera on the emulated robot) are served."""
+    camera_hz > 0, its cameras are served: RGB, and with `depth` 16-bit depth as a
+    RealSense D405 gives it (the twin's depth-camera noise model)."""
     cfg = load_run_config("aloha_twin", task)
-    twin, leaders, frames = None, None, None
+    twin, leaders, cameras = None, None, None
     if physics == "twin":
+        # the twin backend's own sensors draw nothing here: smallest frames, no depth
         cfg.robot.twin.camera.depth = False
-        cfg.robot.twin.camera.rate_hz = max(camera_hz, 1.0)
-        # rendering shares the emulator's loop with the physics: small frames keep it on
-        # time (the shipped policies see 96 x 96 anyway)
-        cfg.robot.twin.camera.width = cfg.robot.twin.camera.height = camera_size
+        cfg.robot.twin.camera.width = cfg.robot.twin.camera.height = 8
         twin = make_backend(cfg.robot, cfg.task, seed=seed)
         twin.connect()
         world_physics = TwinPhysics(twin, dt=1.0 / cfg.robot.control_hz)
         leaders = _expert_leaders(twin)
-        frames = _frames(twin) if camera_hz > 0 else None
+        if camera_hz > 0:
+            noise = cfg.robot.twin.depth_noise
+            try:
+                model = DepthNoise(model=noise.model, **noise.params)
+            except (TypeError, ValueError) as e:
+                raise UserError(f"stack emulate: twin.depth_noise: {e}") from None
+            cameras = TwinCameras(twin, tuple(cfg.robot.cameras), camera_size, depth,
+                                  noise=model, seed=seed)
     else:
         world_physics = ServoPhysics()
     try:
         emu = EmulatedAloha(folder, world_physics, leaders=leaders, seed=seed, faults=faults,
-                            cameras=frames, camera_hz=max(camera_hz, 1e-3),
-                            camera_names=tuple(cfg.robot.cameras))
+                            cameras=cameras, camera_hz=max(camera_hz, 1e-3))
     except ValueError as e:
         raise UserError(f"stack emulate: {e}") from None
     return emu, twin
-
-
-def _frames(twin):
-    def frames() -> dict[str, np.ndarray]:
-        return {c: f.rgb for c, f in twin.read().cams.items() if f.rgb is not None}
-
-    return frames
 
 
 def _expert_leaders(twin):

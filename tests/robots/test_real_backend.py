@@ -195,3 +195,27 @@ def test_a_write_that_times_out_but_lands_bounds_the_next_one_too():
     step = np.pi * 2 * 0.02 + 1e-9  # vmax over at most 2 periods
     assert np.all(np.abs(last - late)[[0, 1, 2, 7, 8, 9]] <= step)
     robot.close()
+
+
+def test_a_lost_link_keeps_the_drivers_own_message():
+    """A driver error (a servo rebooted) then silence: the link's detail names the driver's
+    own message, not only the backend's 'driver still busy'; a good reading clears it."""
+    fake = FakeDriver()
+    robot = RealBackend(real_cfg(reply_timeout_s=0.02, link_timeout_s=0.08), driver=fake)
+    robot.connect()
+    fake.fail_next = "id 7 hardware error 0x20 (overload): rebooted"
+    robot.read()
+    fake.hang()
+    for _ in range(3):
+        robot.read()
+    time.sleep(0.1)
+    link = robot.link()
+    assert not link.connected
+    assert "id 7 hardware error 0x20 (overload): rebooted" in link.detail
+    assert "timed out" in link.detail or "busy" in link.detail
+    fake.resume()
+    time.sleep(0.05)
+    robot.read()
+    robot.read()
+    assert robot.link().connected and robot.driver_error == ""
+    robot.close()

@@ -42,3 +42,42 @@ def test_resolution_and_bad_config():
         twin.RenderConfig(width=0)
     with pytest.raises(ValueError, match="unknown camera"):
         twin.CameraRenderer(twin.arms_model(), twin.RenderConfig(cameras=("cam_low",)))
+
+
+def test_the_cameras_asked_for_have_a_full_renders_pixels(pick_world):
+    full = pick_world.render()
+    some = pick_world.renderer().render(pick_world.data, ("cam_right_wrist", "cam_high"))
+    assert list(some) == ["cam_right_wrist", "cam_high"]
+    for cam, (rgb, depth) in some.items():
+        np.testing.assert_array_equal(rgb, full[cam][0])
+        np.testing.assert_array_equal(depth, full[cam][1])
+
+
+def test_a_render_thread_draws_a_copy_of_the_state_with_noised_depth(pick_world):
+    """Frames drawn on their own thread (own GL context) from the state as it was at
+    capture: stepping on after the capture does not change them; depth is noised."""
+    import threading
+
+    from twin.depth_noise import DepthNoise
+    from twin.render_thread import RenderThread
+
+    got, done = {}, threading.Event()
+
+    def deliver(cam, rgb, depth, stamp):
+        got[cam] = (rgb, depth, stamp)
+        done.set()
+
+    cfg = twin.RenderConfig(width=64, height=64, cameras=twin.CAMERAS, depth=True)
+    worker = RenderThread(pick_world.model, cfg, deliver, noise=DepthNoise(model="camera"),
+                          seed=3).start()
+    try:
+        clean = twin.CameraRenderer(pick_world.model, cfg).render(pick_world.data, ("cam_high",))
+        worker.capture(pick_world.data, 1.5, ("cam_high", "cam_low"))  # cam_low: not rendered
+        pick_world.advance(0.2)  # the physics goes on; the frame shows the captured state
+        assert done.wait(30.0), worker.error
+    finally:
+        worker.stop()
+    rgb, depth, stamp = got["cam_high"]
+    assert list(got) == ["cam_high"] and stamp == 1.5
+    np.testing.assert_array_equal(rgb, clean["cam_high"][0])
+    assert depth.shape == (64, 64) and not np.array_equal(depth, clean["cam_high"][1])

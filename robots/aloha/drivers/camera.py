@@ -11,9 +11,25 @@ from __future__ import annotations
 
 import threading
 import time
+from typing import Protocol
 
 import cv2
 import numpy as np
+
+from robots.aloha.driver import CameraReading
+
+
+class Camera(Protocol):
+    """A camera the driver reads: on its own thread; `read()` returns at once, the newest
+    frame (colour, depth or both) with its grab stamp, or None before the first."""
+
+    last_error: str
+
+    def start(self) -> None: ...
+
+    def stop(self, wait_s: float = 1.0) -> None: ...
+
+    def read(self) -> CameraReading | None: ...
 
 
 class OpenCVCamera:
@@ -47,6 +63,11 @@ class OpenCVCamera:
     def latest(self) -> tuple[np.ndarray, float] | None:
         with self._lock:
             return self._latest
+
+    def read(self) -> CameraReading | None:
+        """The newest frame as the driver returns it (the `Camera` face)."""
+        got = self.latest()
+        return None if got is None else CameraReading(got[0], got[1])
 
     def _open(self) -> cv2.VideoCapture:
         # bounded opens and reads: a source that goes quiet must not hold this thread (a

@@ -22,7 +22,8 @@ from robots.aloha.driver import CameraReading, DriverError, JointReading
 from robots.aloha.drivers.arm import Arm, ArmSettings
 from robots.aloha.drivers.bus import Bus
 from robots.aloha.drivers.calibration import load_calibration
-from robots.aloha.drivers.camera import OpenCVCamera
+from robots.aloha.drivers.camera import Camera, OpenCVCamera
+from robots.aloha.drivers.depth_camera import RealSenseCamera, StreamDepthCamera
 from robots.aloha.drivers.layout import load_layouts
 
 RANGE_MARGIN = 0.05  # rad: a joint resting on its stop may read a hair past its range
@@ -34,7 +35,11 @@ class DynamixelAloha:
                  watchdog_ms: float = 100.0, gripper_current_limit: int = 300,
                  health_every: int = 10, latency_ms: float = 16.0,
                  cameras: dict[str, str | int] | None = None,
+                 depth_cameras: dict[str, str] | None = None,
                  camera_size: list[int] | None = None, camera_open_s: float = 5.0):
+        """`cameras`: {name: V4L2 index or path, URL, file, or realsense:SERIAL};
+        `depth_cameras`: {name: a 16-bit depth stream (URL, file) or realsense:SERIAL},
+        aligned to that name's colour camera (one RealSense serves both)."""
         if not device or not right:
             raise DriverError("DynamixelAloha needs device (left follower port) and right")
         file_baud, layouts = load_layouts(servo_file or None)
@@ -55,8 +60,8 @@ class DynamixelAloha:
                                       driven=name.startswith("follower"))
         self.followers = [self.arms["follower_left"], self.arms["follower_right"]]
         self.leaders = [a for n, a in self.arms.items() if n.startswith("leader")]
-        self.cameras = {name: OpenCVCamera(src, size=tuple(camera_size) if camera_size else None)
-                        for name, src in (cameras or {}).items()}
+        size = tuple(camera_size) if camera_size else None
+        self.cameras, self.depth_cameras = _cameras(cameras or {}, depth_cameras or {}, size)
         self.camera_open_s = camera_open_s
         self.health_every = max(1, int(health_every))
         self._steps = 0
@@ -65,7 +70,7 @@ class DynamixelAloha:
     # ---- the Driver boundary ----------------------------------------------------------------
 
     def open(self) -> None:
-        for cam in self.cameras.values():
+        for cam in self._all_cameras():
             cam.start()
         try:
             for arm in self.arms.values():
@@ -109,17 +114,26 @@ class DynamixelAloha:
 
     def _wait_for_frames(self) -> None:
         deadline = time.monotonic() + self.camera_open_s
-        for name, cam in self.cameras.items():
-            while cam.latest() is None:
-                if time.monotonic() > deadline:
-                    raise DriverError(f"camera {name} ({cam.source}) gave no frame within "
-                                      f"{self.camera_open_s:g} s: check its cable and source")
-                time.sleep(0.01)
+        for kind, cams in (("camera", self.cameras), ("depth camera", self.depth_cameras)):
+            for name, cam in cams.items():
+                while cam.read() is None:
+                    if time.monotonic() > deadline:
+                        raise DriverError(
+                            f"{kind} {name} gave no frame within {self.camera_open_s:g} s "
+                            f"({cam.last_error or 'nothing yet'}): check its cable and source")
+                    time.sleep(0.01)
 
     def read_camera(self, name: str) -> CameraReading | None:
-        cam = self.cameras.get(name)
-        got = cam.latest() if cam is not None else None
-        return None if got is None else CameraReading(got[0], got[1])
+        cam, depth_cam = self.cameras.get(name), self.depth_cameras.get(name)
+        colour = cam.read() if cam is not None else None
+        if depth_cam is None or depth_cam is cam:
+            return colour
+        depth = depth_cam.read()
+        if depth is None:
+            return colour
+        if colour is None:
+            return CameraReading(None, float("nan"), depth.depth, depth.depth_stamp)
+        return CameraReading(colour.rgb, colour.rgb_stamp, depth.depth, depth.depth_stamp)
 
     def write_joints(self, q: np.ndarray) -> None:
         q = np.asarray(q, dtype=np.float64)
@@ -151,8 +165,12 @@ class DynamixelAloha:
         self._stop_cameras()
 
     def _stop_cameras(self) -> None:
-        for cam in self.cameras.values():
+        for cam in self._all_cameras():
             cam.stop()
+
+    def _all_cameras(self) -> list[Camera]:
+        out = list(self.cameras.values())
+        return out + [c for c in self.depth_cameras.values() if c not in out]
 
     def torque_off(self) -> None:
         """Every arm limp, tip to base (support the arms first: they fall)."""
@@ -168,3 +186,29 @@ class DynamixelAloha:
         stamp = time.monotonic()
         return JointReading(np.concatenate([p[0] for p in parts]),
                             np.concatenate([p[1] for p in parts]), stamp)
+
+
+REALSENSE = "realsense:"
+
+
+def _cameras(colour: dict, depth: dict, size: tuple[int, int] | None
+             ) -> tuple[dict[str, Camera], dict[str, Camera]]:
+    """The colour and depth cameras by name; a RealSense named for both is one device."""
+    unknown = set(depth) - set(colour)
+    if unknown:
+        raise DriverError(f"depth_cameras {sorted(unknown)} have no colour camera of that "
+                          "name: depth is aligned to a colour camera")
+    realsense: dict[str, RealSenseCamera] = {}
+
+    def open_one(src, kind: str) -> Camera:
+        if str(src).startswith(REALSENSE):
+            serial = str(src)[len(REALSENSE):]
+            if serial not in realsense:
+                realsense[serial] = RealSenseCamera(serial, size=size)
+            return realsense[serial]
+        if kind == "depth":
+            return StreamDepthCamera(str(src), size=size)
+        return OpenCVCamera(src, size=size)
+
+    cams = {name: open_one(src, "colour") for name, src in colour.items()}
+    return cams, {name: open_one(src, "depth") for name, src in depth.items()}

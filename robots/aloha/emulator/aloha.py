@@ -23,7 +23,8 @@ import yaml
 from robots.aloha.description import JOINTS, SIDES
 from robots.aloha.drivers.control_table import HW_OVERLOAD, RAD_PER_TICK
 from robots.aloha.drivers.layout import ArmLayout, load_layouts
-from robots.aloha.emulator.cameras import MjpegServer
+from robots.aloha.emulator.cameras import Cameras, MjpegServer
+from robots.aloha.emulator.depth_stream import DepthServer
 from robots.aloha.emulator.faults import FaultPlan, parse_fault
 from robots.aloha.emulator.physics import Physics
 from robots.aloha.emulator.servo import Servo
@@ -37,6 +38,10 @@ PORT_NAMES = {
     "leader_right": "ttyDXL_master_right",
 }
 FIGHT_S = 0.3
+# A late loop steps the physics for the periods it missed, up to this many per loop: the
+# world keeps the wall clock's time; beyond it the time is given up (`lost_s`), so that a
+# starved emulator slows down rather than spirals.
+MAX_CATCH_UP = 3
 DRIVER = "robots.aloha.drivers.dynamixel:DynamixelAloha"
 
 
@@ -51,13 +56,13 @@ class EmulatedAloha:
     def __init__(self, folder: Path | str, physics: Physics,
                  leaders: Callable[[float], np.ndarray] | None = None,
                  mount_offsets: float = 0.0, seed: int = 0, servo_file: str | None = None,
-                 faults: list[str] = (),
-                 cameras: Callable[[], dict[str, np.ndarray]] | None = None,
-                 camera_hz: float = 10.0, camera_names: tuple[str, ...] = ()):
+                 faults: list[str] = (), cameras: Cameras | None = None,
+                 camera_hz: float = 10.0):
         """`leaders(t)` gives the leaders' 14 joints (real units) at monotonic time t;
         `mount_offsets` (rad) spreads each servo's horn angle at random (seeded), as assembly
         does, so that an uncalibrated arm reads off; `faults` are wire-fault specs
-        (faults.py); `cameras()` renders each camera's RGB frame, every 1/camera_hz s."""
+        (faults.py); `cameras` draws the cameras' frames, every 1/camera_hz s of the wall
+        clock, only those of cameras a client has open."""
         self.folder = Path(folder)
         self.physics, self.leaders = physics, leaders
         self.baud, layouts = load_layouts(servo_file)
@@ -70,13 +75,19 @@ class EmulatedAloha:
             servos = _servos(layout, rng, mount_offsets)
             self.layouts[name] = layout
             self.buses[name] = PtyBus(name, self.folder / port, servos, seed=seed + k)
-        self.frames, self.camera_names = cameras, tuple(camera_names)
-        self.camera_every = max(1, round(1.0 / (camera_hz * physics.dt)))
-        self.camera_hz = 1.0 / (self.camera_every * physics.dt)
-        self.video = MjpegServer(self.camera_names) if cameras and camera_names else None
+        if not (math.isfinite(camera_hz) and camera_hz > 0):
+            raise ValueError(f"camera_hz = {camera_hz!r}: give a positive frame rate")
+        self.cameras = cameras
+        self.camera_names = tuple(cameras.names) if cameras is not None else ()
+        self.camera_hz = float(camera_hz)
+        self.video = MjpegServer(self.camera_names) if self.camera_names else None
+        self.depth = (DepthServer(self.camera_names, self.camera_hz)
+                      if self.camera_names and cameras.depth else None)
         self.plan = FaultPlan([parse_fault(f, tuple(PORT_NAMES)) for f in faults], self.buses)
         self.events: list[Event] = []
-        self.loops = 0
+        self.loops = 0  # physics steps taken
+        self.lost_s = 0.0  # wall time the physics gave up when it could not keep up
+        self._leader_packets = -1  # leader buses' packets when their pose was last computed
         self._stop = threading.Event()
         self._closed = self._started = False
         self._thread: threading.Thread | None = None
@@ -94,8 +105,11 @@ class EmulatedAloha:
         self._sense(time.monotonic())  # the servos read the physics' state from the start
         for bus in self.buses.values():
             bus.start()
-        if self.video is not None:
-            self.video.start()
+        for server in (self.video, self.depth):
+            if server is not None:
+                server.start()
+        if self.cameras is not None:
+            self.cameras.start(self.publish)
         if loop:
             self._thread = threading.Thread(target=self.run, name="aloha-physics", daemon=True)
             self._thread.start()
@@ -116,10 +130,13 @@ class EmulatedAloha:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
+        if self.cameras is not None:
+            self.cameras.stop()
         for bus in self.buses.values():
             bus.stop()
-        if self.video is not None:
-            self.video.stop()
+        for server in (self.video, self.depth):
+            if server is not None:
+                server.stop()
 
     def __enter__(self) -> EmulatedAloha:
         return self if self._started else self.start()
@@ -151,6 +168,8 @@ class EmulatedAloha:
             args["servo_file"] = str(self.servo_file)
         if self.video is not None:
             args["cameras"] = {name: self.video.url(name) for name in self.camera_names}
+        if self.depth is not None:
+            args["depth_cameras"] = {name: self.depth.url(name) for name in self.camera_names}
         out = {
             "backend": "real",
             "control_hz": 50.0,
@@ -174,25 +193,49 @@ class EmulatedAloha:
     # ---- the loop --------------------------------------------------------------------------
 
     def run(self, duration: float | None = None) -> None:
-        """The physics loop at the physics' step, until stop() (or `duration` seconds)."""
+        """The physics loop on the wall clock, until stop() (or `duration` seconds): step k
+        of the physics is due at t0 + k * dt; a late loop takes the steps it owes (up to
+        MAX_CATCH_UP). Frames are asked for at the cameras' rate and drawn elsewhere."""
         dt = self.physics.dt
-        next_t = time.monotonic()
-        end = math.inf if duration is None else next_t + duration
+        t0 = time.monotonic()
+        end = math.inf if duration is None else t0 + duration
+        t0 -= self.loops * dt  # a second run() goes on from the steps already taken
+        frame_period, next_frame = 1.0 / self.camera_hz, time.monotonic()
         while not self._stop.is_set() and time.monotonic() < end:
             now = time.monotonic()
             self._run_faults(now)
-            self.physics.step(self._targets(now))
-            self._sense(now)
-            if self.video is not None and self.loops % self.camera_every == 0:
-                for name, rgb in self.frames().items():  # rendered here: MuJoCo is not
-                    self.video.publish(name, rgb)        # thread-safe, this loop steps it
-            self.loops += 1
-            next_t += dt
-            delay = next_t - time.monotonic()
+            owed = int((now - t0) / dt) + 1 - self.loops
+            if owed > MAX_CATCH_UP:  # too far behind: give that time up
+                t0 += (owed - MAX_CATCH_UP) * dt
+                self.lost_s += (owed - MAX_CATCH_UP) * dt
+                owed = MAX_CATCH_UP
+            if owed > 0:
+                targets = self._targets(now)
+                for _ in range(owed):
+                    self.physics.step(targets)
+                self.loops += owed
+                self._sense(now)
+            if self.cameras is not None and now >= next_frame:
+                watched = self._watched()
+                if watched:
+                    self.cameras.capture(now, watched)
+                next_frame = max(next_frame + frame_period, now)
+            delay = t0 + self.loops * dt - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-            else:
-                next_t = time.monotonic()  # behind: do not try to catch up in a burst
+
+    def _watched(self) -> tuple[str, ...]:
+        """The cameras some client has open (colour or depth): nobody's are not drawn."""
+        return tuple(c for c in self.camera_names
+                     if any(s is not None and s.watched(c) for s in (self.video, self.depth)))
+
+    def publish(self, name: str, rgb: np.ndarray | None, depth: np.ndarray | None,
+                stamp: float) -> None:
+        """A camera's frame (rgb uint8, depth metres), from whatever thread draws them."""
+        if rgb is not None and self.video is not None:
+            self.video.publish(name, rgb)
+        if depth is not None and self.depth is not None:
+            self.depth.publish(name, depth)
 
     def _run_faults(self, now: float) -> None:
         first = self.first_command_at
@@ -243,10 +286,22 @@ class EmulatedAloha:
         q, qd = self.physics.positions(), self.physics.velocities()
         for s, side in enumerate(SIDES):
             self._report(f"follower_{side}", q[7 * s:7 * s + 7], qd[7 * s:7 * s + 7])
-            if self.leaders is not None:
-                lq = np.asarray(self.leaders(now), dtype=np.float64)[7 * s:7 * s + 7]
-                self._report(f"leader_{side}", lq, np.zeros(7))
-                self._tick_all(f"leader_{side}", now)
+        leaders = self._leader_pose(now)
+        for s, side in enumerate(SIDES):
+            if leaders is not None:
+                self._report(f"leader_{side}", leaders[7 * s:7 * s + 7], np.zeros(7))
+            self._tick_all(f"leader_{side}", now)
+
+    def _leader_pose(self, now: float) -> np.ndarray | None:
+        """The leaders' pose, new only when a controller has spoken to a leader bus since
+        the last one (replaying the expert costs; a run without teleoperation reads none)."""
+        if self.leaders is None:
+            return None
+        packets = sum(self.buses[f"leader_{side}"].stats.packets for side in SIDES)
+        if packets == self._leader_packets:
+            return None
+        self._leader_packets = packets
+        return np.asarray(self.leaders(now), dtype=np.float64)
 
     def _report(self, name: str, q: np.ndarray, qd: np.ndarray) -> None:
         bus = self.buses[name]

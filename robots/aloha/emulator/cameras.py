@@ -8,12 +8,53 @@ frame as a multipart JPEG part; a client that falls behind skips frames, never q
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from typing import Protocol
 
 import cv2
 import numpy as np
 
 BOUNDARY = b"frame"
+
+# publish(camera, rgb uint8[H,W,3] | None, depth float32[H,W] metres | None, stamp)
+Publish = Callable[[str, np.ndarray | None, np.ndarray | None, float], None]
+
+
+class Cameras(Protocol):
+    """What draws the emulated cameras. The physics loop asks for a frame (`capture`, on
+    its own thread: it must return at once); the frames go to `publish`, from whichever
+    thread draws them."""
+
+    names: tuple[str, ...]
+    depth: bool  # whether frames carry depth (served as depth cameras)
+
+    def start(self, publish: Publish) -> None: ...
+
+    def capture(self, stamp: float, cameras: tuple[str, ...]) -> None: ...
+
+    def stop(self) -> None: ...
+
+
+class PictureCameras:
+    """Cameras whose frames a function makes on the physics thread (tests; RGB, and depth
+    where `pictures` gives it: {camera: rgb} or {camera: (rgb, depth metres)})."""
+
+    def __init__(self, pictures: Callable[[], dict], names: tuple[str, ...], depth=False):
+        self.pictures, self.names, self.depth = pictures, tuple(names), bool(depth)
+        self._publish: Publish | None = None
+
+    def start(self, publish: Publish) -> None:
+        self._publish = publish
+
+    def capture(self, stamp: float, cameras: tuple[str, ...]) -> None:
+        for name, frame in self.pictures().items():
+            if name in cameras and self._publish is not None:
+                rgb, depth = frame if isinstance(frame, tuple) else (frame, None)
+                self._publish(name, rgb, depth, stamp)
+
+    def stop(self) -> None:
+        self._publish = None
 
 
 class MjpegServer:
@@ -22,6 +63,7 @@ class MjpegServer:
         self._jpeg: dict[str, tuple[int, bytes]] = {}  # name -> (sequence number, JPEG)
         self._changed = threading.Condition()
         self._server: ThreadingHTTPServer | None = None
+        self._clients = dict.fromkeys(self.cameras, 0)
         self.stopped = threading.Event()
 
     def start(self) -> None:
@@ -40,6 +82,10 @@ class MjpegServer:
 
     def url(self, name: str) -> str:
         return f"http://127.0.0.1:{self._server.server_address[1]}/{name}.mjpg"
+
+    def watched(self, name: str) -> bool:
+        """Whether a client has this camera's stream open."""
+        return self._clients.get(name, 0) > 0
 
     def publish(self, name: str, rgb: np.ndarray) -> None:
         ok, jpg = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR),
@@ -75,6 +121,13 @@ def _handler(server: MjpegServer):
             kind = f"multipart/x-mixed-replace; boundary={BOUNDARY.decode()}"
             self.send_header("Content-Type", kind)
             self.end_headers()
+            server._clients[name] += 1
+            try:
+                self._stream(name)
+            finally:
+                server._clients[name] -= 1
+
+        def _stream(self, name: str) -> None:
             seq = 0
             while (got := server.next_frame(name, seq)) is not None:
                 seq, jpg = got

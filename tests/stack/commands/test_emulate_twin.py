@@ -1,7 +1,7 @@
 """The emulated ALOHA with the MuJoCo twin behind its followers, as `stack emulate` builds
 it: a goal position written on the wire moves the twin's joint, the twin's joint comes back
 as present position, the twin's cameras arrive as frames through VideoCapture, and the
-leaders report the scripted expert's motion."""
+leaders report the scripted expert's motion; each camera is also a 16-bit depth camera."""
 
 import threading
 
@@ -48,5 +48,10 @@ def test_the_twin_moves_by_goal_positions_and_streams_its_cameras(tmp_path):
     assert "error" not in out, out.get("error")
     assert out["q"][0] - out["q0"][0] == pytest.approx(0.15, abs=0.02)  # the twin's waist moved
     assert out["twin_q"][0] == pytest.approx(out["q"][0], abs=0.01)  # read back from the twin
-    assert out["frame"] is not None and out["frame"].rgb.shape == (32, 32, 3)
+    frame = out["frame"]
+    assert frame is not None and frame.rgb.shape == (32, 32, 3)
+    # and a depth camera aligned to it: metres, the twin's depth-camera noise, holes NaN
+    assert frame.depth.shape == (32, 32) and frame.depth.dtype == np.float32
+    seen = frame.depth[np.isfinite(frame.depth)]
+    assert seen.size > 0.2 * frame.depth.size and 0.2 < np.median(seen) < 3.0
     assert np.all(np.isfinite(out["leaders"])) and out["leaders"].shape == (14,)

@@ -10,6 +10,7 @@ pytest.importorskip("dynamixel_sdk")
 
 from robots.aloha.description import CAMERAS, load_description  # noqa: E402
 from robots.aloha.emulator.aloha import EmulatedAloha  # noqa: E402
+from robots.aloha.emulator.cameras import PictureCameras  # noqa: E402
 from robots.aloha.emulator.physics import ServoPhysics  # noqa: E402
 from stack.data.dataset import DatasetInfo, episode_dir  # noqa: E402
 
@@ -23,11 +24,13 @@ def test_the_followers_go_to_the_leaders_and_the_episode_is_recorded(tmp_path):
     native = D.to_native(leader, "real")
     rng = np.random.default_rng(0)
 
-    def frames():  # a camera whose picture changes, as a real one's does
-        return {c: rng.integers(0, 255, (32, 32, 3), dtype=np.uint8) for c in CAMERAS}
+    def frames():  # a camera whose picture changes, as a real one's does; depth 0.4 m
+        return {c: (rng.integers(0, 255, (32, 32, 3), dtype=np.uint8),
+                    np.full((32, 32), 0.4, np.float32)) for c in CAMERAS}
 
+    cameras = PictureCameras(frames, CAMERAS, depth=True)  # depth cameras, as D405s
     with EmulatedAloha(tmp_path / "dev", ServoPhysics(dt=0.01), leaders=lambda t: native,
-                       cameras=frames, camera_hz=30.0, camera_names=CAMERAS) as emu:
+                       cameras=cameras, camera_hz=30.0) as emu:
         cfg = emu.write_config(tmp_path / "emu.yaml")
         argv = ["teleop", "--robot", str(cfg), "--task", "fold", "--out", str(tmp_path / "ds"),
                 "--seconds", "1.5", "--set", "safety.link.timeout_s=0.5"]
@@ -36,6 +39,8 @@ def test_the_followers_go_to_the_leaders_and_the_episode_is_recorded(tmp_path):
     action, state = np.load(ep / "action.npy"), np.load(ep / "state.npy")
     assert DatasetInfo.read(tmp_path / "ds").cameras == list(CAMERAS)
     assert action.shape[1] == 14 and np.load(ep / "rgb.npy").shape[1:] == (3, 96, 96, 3)
+    depth = np.load(ep / "depth.npy")  # millimetres, as `stack demos` writes them
+    assert depth.shape[1:] == (3, 96, 96) and np.all(depth[-1, :, 40:56, 40:56] == 400)
     np.testing.assert_allclose(action[-1][[0, 6, 7]], leader[[0, 6, 7]], atol=0.02)
     np.testing.assert_allclose(state[-1][[0, 7]], leader[[0, 7]], atol=0.05)
     steps = np.abs(np.diff(action, axis=0))  # a safe start: no jump toward the leaders
@@ -49,7 +54,7 @@ def _emulated(tmp_path, leaders):
         return {c: rng.integers(0, 255, (32, 32, 3), dtype=np.uint8) for c in CAMERAS}
 
     return EmulatedAloha(tmp_path / "dev", ServoPhysics(dt=0.01), leaders=leaders,
-                         cameras=frames, camera_hz=30.0, camera_names=CAMERAS)
+                         cameras=PictureCameras(frames, CAMERAS), camera_hz=30.0)
 
 
 def test_keys_on_a_terminal_start_end_and_throw_away_episodes(tmp_path, monkeypatch, capsys):
