@@ -103,10 +103,13 @@ class World:
             )
         return n
 
-    def advance(self, dt: float) -> None:
-        """Step the physics for `dt` seconds (a multiple of physics_dt), then the scorer."""
+    def advance(self, dt: float, score: bool = True) -> None:
+        """Step the physics for `dt` seconds (a multiple of physics_dt), then the scorer
+        (`score=False`: not this time; a consumer that needs the score less often than it
+        steps saves what the scorer costs, e.g. 60% of the fold's step)."""
         mujoco.mj_step(self.model, self.data, nstep=self.steps_for(dt))
-        self.task.update(self.model, self.data)
+        if score:
+            self.task.update(self.model, self.data)
 
     # --- sensing and scoring -------------------------------------------------------------
     def renderer(self) -> CameraRenderer:

@@ -183,10 +183,11 @@ class TwinBackend:
         """The twin's extras (advance, score, ground truth, camera faults): this backend."""
         return self
 
-    def advance(self, dt: float) -> None:
-        """Step the simulation by dt seconds (a multiple of physics_dt): the sim clock."""
+    def advance(self, dt: float, score: bool = True) -> None:
+        """Step the simulation by dt seconds (a multiple of physics_dt): the sim clock;
+        `score=False` skips the task's scorer this time (World.advance)."""
         try:
-            self._require_world().advance(dt)
+            self._require_world().advance(dt, score=score)
         except ValueError as e:
             raise RobotError(f"aloha_twin: {e}") from None
 

@@ -29,7 +29,8 @@ def emulate_command(args: argparse.Namespace) -> int:
                               faults=args.fault, camera_hz=args.camera_hz,
                               camera_size=args.camera_size, depth=not args.no_depth)
     signal.signal(signal.SIGTERM, lambda *_: emu.request_stop())
-    signal.signal(signal.SIGUSR1, lambda *_: print(json.dumps(emu.status()), flush=True))
+    signal.signal(signal.SIGUSR1, lambda *_: print(json.dumps(
+        {**emu.status(), "timing": emu.timing()}), flush=True))
     printer = threading.Thread(target=_print_events, args=(emu,), daemon=True)
     with emu.start(loop=False):  # the physics runs here: the twin's renderer was made here
         try:
@@ -43,9 +44,10 @@ def emulate_command(args: argparse.Namespace) -> int:
         with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C: stop cleanly
             emu.run(args.duration)
     printer.join(timeout=1.0)
+    summary = _summary(emu, twin)
     if twin is not None:
         twin.close()
-    print(f"stopped: {json.dumps(_summary(emu))}", flush=True)
+    print(f"stopped: {json.dumps(summary)}", flush=True)
     return 0
 
 
@@ -62,6 +64,14 @@ def _print_events(emu) -> None:
         time.sleep(0.05)
 
 
-def _summary(emu) -> dict:
-    return {name: {k: bus[k] for k in ("packets", "dropped", "corrupted")}
-            for name, bus in emu.status().items()}
+def _summary(emu, twin) -> dict:
+    """Packets per bus, how the emulator kept time, and with the twin its task's score:
+    over the real backend the stack cannot score an episode, the world behind it can."""
+    out = {name: {k: bus[k] for k in ("packets", "dropped", "corrupted")}
+           for name, bus in emu.status().items()}
+    out["timing"] = emu.timing()
+    if twin is not None:
+        score = twin.score()
+        out["twin"] = {"score": score.score, "success": score.success,
+                       "subgoals": score.subgoals}
+    return out

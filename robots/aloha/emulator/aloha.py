@@ -343,6 +343,15 @@ class EmulatedAloha:
 
     # ---- status ----------------------------------------------------------------------------
 
+    def timing(self) -> dict:
+        """How the emulator kept time: physics steps taken, emulated seconds, wall seconds
+        it gave up (behind by more than MAX_CATCH_UP steps), frames drawn and skipped."""
+        out = {"physics_steps": self.loops, "sim_s": round(self.loops * self.physics.dt, 3),
+               "lost_s": round(self.lost_s, 3)}
+        if self.cameras is not None:
+            out["frames"] = self.cameras.stats
+        return out
+
     def status(self) -> dict:
         """Per bus: plugged, packets, and per joint torque, position (rad), hardware error."""
         out = {}

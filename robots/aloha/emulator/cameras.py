@@ -35,6 +35,10 @@ class Cameras(Protocol):
 
     def stop(self) -> None: ...
 
+    @property
+    def stats(self) -> dict[str, int | str]:
+        """What was drawn, e.g. {drawn, skipped}: for the emulator's status."""
+
 
 class PictureCameras:
     """Cameras whose frames a function makes on the physics thread (tests; RGB, and depth
@@ -55,6 +59,10 @@ class PictureCameras:
 
     def stop(self) -> None:
         self._publish = None
+
+    @property
+    def stats(self) -> dict[str, int | str]:
+        return {}
 
 
 class MjpegServer:

@@ -56,11 +56,15 @@ class ServoPhysics:
 
 
 class TwinPhysics:
-    """The twin (robots.aloha.twin_backend) as the followers' world, on its own clock."""
+    """The twin (robots.aloha.twin_backend) as the followers' world, on its own clock. The
+    task's scorer runs every `score_every` steps (it costs more than the fold's physics;
+    the emulator reports the score at the end, a control-rate score buys nothing)."""
 
-    def __init__(self, twin, dt: float = 0.02):
+    def __init__(self, twin, dt: float = 0.02, score_every: int = 5):
         self.twin, self.dt = twin, dt  # a connected TwinBackend
         self.description = twin.description
+        self.score_every = max(1, int(score_every))
+        self._steps = 0
 
     def positions(self) -> np.ndarray:
         q, _ = self.twin.joints()
@@ -77,4 +81,5 @@ class TwinPhysics:
         here = self.positions()
         goal = d.from_native(np.where(np.isnan(targets), here, targets), REAL)
         self.twin.command(np.clip(goal, d.lo, d.hi))
-        self.twin.advance(self.dt)
+        self._steps += 1
+        self.twin.advance(self.dt, score=self._steps % self.score_every == 0)
