@@ -62,9 +62,10 @@ class StreamDepthCamera:
 
         while not self._stop.is_set():
             try:
-                # no analysis of the stream's first seconds: frames are wanted at once
+                # no analysis of the stream's first seconds: frames are wanted at once;
+                # reads bounded (0.5 s) so that stop() finds the thread out of FFmpeg
                 with av.open(self.source, options={"analyzeduration": "0"},
-                             timeout=self.timeout_s) as container:
+                             timeout=(self.timeout_s, 0.5)) as container:
                     for frame in container.decode(video=0):
                         stamp = time.monotonic()
                         mm = frame.to_ndarray()
