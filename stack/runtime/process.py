@@ -3,6 +3,8 @@ at each episode's end, so a long run (a soak, an evaluation) shows whether it gr
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import os
 import threading
 from pathlib import Path
@@ -24,3 +26,21 @@ def sample() -> dict[str, float | int | None]:
         open_files = None
     return {"rss_mb": rss_mb, "open_files": open_files, "threads": threads,
             "python_threads": threading.active_count()}
+
+
+def release_freed_memory() -> bool:
+    """Give the heap's freed pages back to the OS (glibc's malloc_trim; elsewhere nothing).
+
+    Measured here: over 20 `--realtime` fold episodes resident memory grew from 959 to
+    1341 MB with open files and threads flat; Python's live allocations stayed flat
+    (tracemalloc), and with a trim after each episode resident memory did too: freed
+    memory that glibc's heap keeps (each episode's world, renderer, recording and policy
+    buffers). Called at each episode's end, after the robot and recording are closed.
+    True where it ran."""
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        trim = libc.malloc_trim
+    except (OSError, AttributeError):  # not glibc
+        return False
+    trim(0)
+    return True

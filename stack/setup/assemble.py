@@ -18,6 +18,7 @@ from stack.executor import Executor
 from stack.faults.plan import FaultPlan
 from stack.runtime.episode import EpisodeParts, run_episode
 from stack.runtime.loop_safety import LoopSafety
+from stack.runtime.process import release_freed_memory
 from stack.runtime.progress import EpisodeProgress
 from stack.setup import policies
 from stack.setup.run_config import RunConfig, load_run_config
@@ -152,6 +153,7 @@ def run_one(
         for close in closers:
             close()
         robot.close()
+        release_freed_memory()  # a long run's resident memory must not climb (the soak)
 
 
 def _with_faults(ctx: RunContext, robot: Robot, seed: int) -> tuple[Robot, PolicyFace]:

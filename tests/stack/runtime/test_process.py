@@ -25,3 +25,17 @@ def test_the_sample_sees_a_file_and_a_thread_more(tmp_path):
     assert during["open_files"] >= before["open_files"] + 1
     assert during["threads"] >= before["threads"] + 1
     assert during["python_threads"] >= before["python_threads"] + 1
+
+
+@linux
+def test_freed_heap_memory_goes_back_to_the_os():
+    """Many small blocks freed stay in glibc's heap (resident); the trim returns them."""
+    blocks = [bytearray(2000) for _ in range(60_000)]  # ~120 MB in blocks malloc keeps
+    for b in blocks:
+        b[0] = 1  # touched: resident
+    keep = blocks[-1]  # the heap's top stays in use, so only a trim can give it back
+    del blocks
+    held = process.sample()["rss_mb"]
+    assert process.release_freed_memory()
+    after = process.sample()["rss_mb"]
+    assert keep[0] == 1 and after < held - 50
