@@ -82,10 +82,15 @@ class RealConfig:
     link_timeout_s: float = 0.2  # no joint reply for this long: the link is lost
     max_step_slack: float = 1.5  # a command moves at most slack x vmax x period per step
     gripper: GripperCalibration | None = None  # this robot's gripper; None = the description's
+    # the cameras' frame rate where the config knows it (the emulated robot writes it): the
+    # staleness monitors then take it; None: safety's rgb.period_s says it
+    camera_hz: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("open_timeout_s", "reply_timeout_s", "link_timeout_s", "max_step_slack"):
             _positive(getattr(self, name), f"real.{name}")
+        if self.camera_hz is not None:
+            _positive(self.camera_hz, "real.camera_hz")
 
 
 @dataclass
@@ -105,7 +110,10 @@ class RobotConfig:
 
     @property
     def camera_period_s(self) -> float | None:
-        """The cameras' frame period where this config sets it (the twin's camera clock);
-        None on hardware, where safety's `rgb.period_s` says it."""
-        return 1.0 / self.twin.camera.rate_hz if self.backend == "twin" else None
+        """The cameras' frame period where this config sets it (the twin's camera clock,
+        `real.camera_hz`); None otherwise, where safety's `rgb.period_s` says it."""
+        if self.backend == "twin":
+            return 1.0 / self.twin.camera.rate_hz
+        hz = self.real.camera_hz
+        return None if hz is None else 1.0 / hz
 

@@ -178,7 +178,7 @@ class EmulatedAloha:
                      "driver_args": args, "open_timeout_s": 10.0, "reply_timeout_s": 0.1},
         }
         if self.video is not None:  # the stack's staleness monitors expect this frame rate
-            out["twin"] = {"camera": {"rate_hz": round(self.camera_hz, 3)}}
+            out["real"]["camera_hz"] = round(self.camera_hz, 3)
         return out
 
     def write_config(self, path: Path | str, calibration: str | None = None) -> Path:

@@ -46,3 +46,21 @@ def test_frames_only_for_open_cameras_and_physics_on_the_wall_clock(tmp_path):
     timing = emu.timing()
     # every 10 ms of the run is a physics step taken or time given up (a late loop)
     assert abs(timing["sim_s"] + timing["lost_s"] - ran) < 0.15
+
+
+def test_the_config_it_writes_tells_the_monitors_its_frame_rate(tmp_path):
+    import pytest
+
+    from robots.aloha.config import RealConfig, RobotConfig
+
+    emu = EmulatedAloha(tmp_path / "dev", ServoPhysics(), cameras=Counted(), camera_hz=15.0)
+    emu.start()
+    try:
+        cfg = emu.robot_config()
+    finally:
+        emu.stop()
+    robot = RobotConfig(backend="real", cameras=cfg["cameras"], real=RealConfig(**cfg["real"]))
+    assert robot.camera_period_s == pytest.approx(1 / 15)
+    assert "depth_cameras" not in cfg["real"]["driver_args"]  # these cameras give no depth
+    with pytest.raises(ValueError, match="real.camera_hz"):
+        RealConfig(camera_hz=0.0)
