@@ -28,9 +28,10 @@ Deliver = Callable[[str, np.ndarray | None, np.ndarray | None, float], None]
 
 
 class RenderThread:
-    def __init__(self, model: mujoco.MjModel, config: RenderConfig, deliver: Deliver,
-                 noise: DepthNoise | None = None, seed: int = 0):
-        self.model, self.config, self.deliver = model, config, deliver
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, config: RenderConfig,
+                 deliver: Deliver, noise: DepthNoise | None = None, seed: int = 0):
+        """`data`: the state the physics steps (copied at each capture)."""
+        self.model, self.data, self.config, self.deliver = model, data, config, deliver
         self.noise = noise or DepthNoise()
         self.seed = int(seed)
         self.drawn = 0  # captures drawn
@@ -54,12 +55,12 @@ class RenderThread:
         if self._thread.is_alive():
             self._thread.join(timeout=wait_s)
 
-    def capture(self, data: mujoco.MjData, stamp: float, cameras: Sequence[str]) -> None:
+    def capture(self, stamp: float, cameras: Sequence[str]) -> None:
         """Physics thread: copy the state for a frame of `cameras` stamped `stamp`."""
         cams = tuple(c for c in cameras if c in self.config.cameras)
         if not cams:
             return
-        mujoco.mj_copyData(self._spare, self.model, data)
+        mujoco.mj_copyData(self._spare, self.model, self.data)
         with self._cv:
             if self._job is not None:
                 self.skipped += 1

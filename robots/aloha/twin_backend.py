@@ -191,6 +191,26 @@ class TwinBackend:
         except ValueError as e:
             raise RobotError(f"aloha_twin: {e}") from None
 
+    def render_thread(self, cameras: tuple[str, ...], size: int, depth: bool, deliver,
+                      seed: int = 0):
+        """The twin's cameras drawn on a thread of their own from copies of the state
+        (twin.render_thread.RenderThread, not started; `capture(stamp, cameras)` on the
+        thread that steps), depth noised with this config's `twin.depth_noise`: for a
+        consumer on the wall clock (the emulated robot's cameras)."""
+        import twin
+        from twin.depth_noise import DepthNoise
+        from twin.render_thread import RenderThread
+
+        w = self._require_world()
+        noise_cfg = self.twin_cfg.depth_noise
+        try:
+            noise = DepthNoise(model=noise_cfg.model, **noise_cfg.params)
+            config = twin.RenderConfig(width=size, height=size, cameras=tuple(cameras),
+                                       rgb=True, depth=depth)
+        except (TypeError, ValueError) as e:
+            raise RobotError(f"aloha_twin: cameras: {e}") from None
+        return RenderThread(w.model, w.data, config, deliver, noise=noise, seed=seed)
+
     def add_fault(self, fault: Any) -> None:
         """A camera fault at the sensor boundary (any object with the twin's fault `.apply`)."""
         self._faults.append(fault)

@@ -15,7 +15,6 @@ from robots.aloha.emulator.twin_cameras import TwinCameras
 from stack.errors import UserError
 from stack.setup.robots import make_backend
 from stack.setup.run_config import load_run_config
-from twin.depth_noise import DepthNoise
 
 
 def make_emulator(task: str, folder: Path, *, physics: str = "twin", seed: int = 0,
@@ -35,13 +34,8 @@ def make_emulator(task: str, folder: Path, *, physics: str = "twin", seed: int =
         world_physics = TwinPhysics(twin, dt=1.0 / cfg.robot.control_hz)
         leaders = _expert_leaders(twin)
         if camera_hz > 0:
-            noise = cfg.robot.twin.depth_noise
-            try:
-                model = DepthNoise(model=noise.model, **noise.params)
-            except (TypeError, ValueError) as e:
-                raise UserError(f"stack emulate: twin.depth_noise: {e}") from None
             cameras = TwinCameras(twin, tuple(cfg.robot.cameras), camera_size, depth,
-                                  noise=model, seed=seed)
+                                  seed=seed)
     else:
         world_physics = ServoPhysics()
     try:

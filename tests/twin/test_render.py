@@ -68,11 +68,11 @@ def test_a_render_thread_draws_a_copy_of_the_state_with_noised_depth(pick_world)
         done.set()
 
     cfg = twin.RenderConfig(width=64, height=64, cameras=twin.CAMERAS, depth=True)
-    worker = RenderThread(pick_world.model, cfg, deliver, noise=DepthNoise(model="camera"),
-                          seed=3).start()
+    worker = RenderThread(pick_world.model, pick_world.data, cfg, deliver,
+                          noise=DepthNoise(model="camera"), seed=3).start()
     try:
         clean = twin.CameraRenderer(pick_world.model, cfg).render(pick_world.data, ("cam_high",))
-        worker.capture(pick_world.data, 1.5, ("cam_high", "cam_low"))  # cam_low: not rendered
+        worker.capture(1.5, ("cam_high", "cam_low"))  # cam_low: not rendered
         pick_world.advance(0.2)  # the physics goes on; the frame shows the captured state
         assert done.wait(30.0), worker.error
     finally:

@@ -1,33 +1,26 @@
 """The twin's cameras as the emulated robot's (the `Cameras` face of cameras.py): drawn on a
-render thread of their own from copies of the twin's state (twin.render_thread), so the
-physics loop never waits for pixels; depth noised with the twin's depth-camera model."""
+render thread of their own from copies of the twin's state (TwinBackend.render_thread), so
+the physics loop never waits for pixels; depth noised with the twin's depth-camera model."""
 
 from __future__ import annotations
 
 from robots.aloha.emulator.cameras import Publish
-from twin.depth_noise import DepthNoise
-from twin.render import RenderConfig
-from twin.render_thread import RenderThread
 
 
 class TwinCameras:
-    def __init__(self, twin, names: tuple[str, ...], size: int, depth: bool,
-                 noise: DepthNoise | None = None, seed: int = 0):
+    def __init__(self, twin, names: tuple[str, ...], size: int, depth: bool, seed: int = 0):
         """`twin`: a connected TwinBackend (the physics behind the followers)."""
         self.twin, self.names, self.depth = twin, tuple(names), bool(depth)
-        self.config = RenderConfig(width=size, height=size, cameras=self.names, rgb=True,
-                                   depth=self.depth)
-        self.noise, self.seed = noise, seed
-        self._thread: RenderThread | None = None
+        self.size, self.seed = int(size), seed
+        self._thread = None
 
     def start(self, publish: Publish) -> None:
-        world = self.twin.world
-        self._thread = RenderThread(world.model, self.config, publish, noise=self.noise,
-                                    seed=self.seed).start()
+        self._thread = self.twin.render_thread(self.names, self.size, self.depth, publish,
+                                               seed=self.seed).start()
 
     def capture(self, stamp: float, cameras: tuple[str, ...]) -> None:
         if self._thread is not None:
-            self._thread.capture(self.twin.world.data, stamp, cameras)
+            self._thread.capture(stamp, cameras)
 
     def stop(self) -> None:
         if self._thread is not None:
