@@ -31,12 +31,13 @@ def sample() -> dict[str, float | int | None]:
 def release_freed_memory() -> bool:
     """Give the heap's freed pages back to the OS (glibc's malloc_trim; elsewhere nothing).
 
-    Measured here: over 20 `--realtime` fold episodes resident memory grew from 959 to
-    1341 MB with open files and threads flat; Python's live allocations stayed flat
-    (tracemalloc), and with a trim after each episode resident memory did too: freed
-    memory that glibc's heap keeps (each episode's world, renderer, recording and policy
-    buffers). Called at each episode's end, after the robot and recording are closed.
-    True where it ran."""
+    Measured here (shared 2-core VM): over 20 `--realtime` fold episodes resident memory
+    grew from 959 to 1341 MB (+40%) with open files and threads flat, while Python's live
+    allocations stayed flat (tracemalloc): native memory. In-process episodes without
+    `--realtime` stay within 3% with this trim (up to 15% without); with it the realtime soak
+    still grew 26% (926 to 1164 MB, level from the 10th episode): the realtime path holds
+    something more, not yet found. Called at each episode's end, after the robot and
+    recording are closed. True where it ran."""
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
         trim = libc.malloc_trim
