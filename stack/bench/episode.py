@@ -11,7 +11,9 @@ own methods for this run only (the episode is the same: its command digest is th
 - `rendering`: the cameras' frames (`CameraRenderer.render_camera`: only the frames a
   reader asked for are drawn, twin/sensors.py); `depth_noise`: the depth model;
 - `monitors`: the safety layer's step (health, z_mod, supervisor: `LoopSafety.observe`);
-- `policy`: `infer` on the loop's thread (simulated time; `--realtime` runs it beside);
+- `policy`: `infer` on the loop's thread; a local model computes beside the loop (on
+  simulated time too, stack/runtime/channel.py), where its seconds are `policy_beside`
+  and what the loop waited for its chunks falls in `rest`;
 - `executor`: blending, limits, ruckig and the guard (`Executor.step`);
 - `recording`: the recorder's share of the loop's thread (its writer has its own);
 - `rest`: everything else of the loop (reading, the channel, subscribers, summary).
@@ -23,6 +25,7 @@ from __future__ import annotations
 
 import functools
 import os
+import threading
 import time
 from typing import Any
 
@@ -45,11 +48,18 @@ class StageClock:
 
     def __init__(self) -> None:
         self.seconds = dict.fromkeys(STAGES, 0.0)
+        self.beside: dict[str, float] = {}  # stages timed off the loop's thread: not its wall
+        self._loop = threading.get_ident()  # made on the loop's thread
         self._open: list[str] = []  # the stages running now, outermost first
         self.physics_dt: float | None = None  # the twin's, once instrumented
 
     def timed(self, stage: str, fn: Any, *args: Any, **kwargs: Any) -> Any:
         t0 = time.perf_counter()
+        if threading.get_ident() != self._loop:
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.beside[stage] = self.beside.get(stage, 0.0) + time.perf_counter() - t0
         self._open.append(stage)
         try:
             return fn(*args, **kwargs)
@@ -129,7 +139,7 @@ def measure(task: str, depth: bool, *, policy: str | None = None, seed: int = SE
     wall = float(summary["wall_time_s"])
     return {"summary": summary, "prepare_s": prepare_s, "wall_s": wall,
             "sim_s": float(summary["sim_time_s"]), "stages": clock.split(wall),
-            "physics_dt": clock.physics_dt}
+            "beside": dict(clock.beside), "physics_dt": clock.physics_dt}
 
 
 def run(cases: tuple[tuple[str, str, bool], ...] = CASES) -> dict[str, Any]:
@@ -149,4 +159,6 @@ def run(cases: tuple[tuple[str, str, bool], ...] = CASES) -> dict[str, Any]:
         for stage, sec in m["stages"].items():
             figures[f"{label}_{stage}_s"] = round(sec, 3)
             figures[f"{label}_{stage}_share"] = round(sec / m["wall_s"], 3)
+        for stage, sec in m["beside"].items():
+            figures[f"{label}_{stage}_beside_s"] = round(sec, 3)
     return figures

@@ -4,11 +4,13 @@
                      -> failed:   dropped (the next step may ask again); the outage is
                                   reported once, not at every step of it
 
-Two clocks (DESIGN.md section 3), one channel. On simulated time the policy is called
-at once and its chunk is held back until `obs_step + delay_steps`, so an evaluation is
-deterministic for a seed and runs as fast as the CPU allows (`SimulatedInference`). On
-the wall clock the policy runs on its own thread and the chunk is usable when it
-arrives (`ThreadedInference`).
+Two clocks (DESIGN.md section 3), one channel. On simulated time the chunk computed from
+the observation at `obs_step` is held back until `obs_step + delay_steps`, so an
+evaluation is deterministic for a seed and runs as fast as the CPU allows
+(`SimulatedInference`); a policy whose answer depends on its arguments alone may compute
+beside the loop meanwhile (`beside`: the same chunks at the same steps, on the second
+core). On the wall clock the policy runs on its own thread and the chunk is usable when
+it arrives (`ThreadedInference`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import math
 import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -79,37 +82,65 @@ def _chunk(out: dict, req: Request, usable_step: int, latency_s: float) -> Chunk
 
 
 class SimulatedInference:
-    """Synchronous inference with a simulated latency of `delay_s` (plus injected stalls)."""
+    """Inference with a simulated latency of `delay_s` (plus injected stalls).
 
-    def __init__(self, policy: PolicyFace, control_dt: float, delay_s: float) -> None:
+    `beside=True`: `submit` hands the request to a worker thread and returns; the loop
+    waits for the answer only at the first step the chunk could be used (`obs_step +
+    delay_steps`), so the policy computes while the loop steps the twin (MuJoCo and
+    torch release the GIL). What the chunk is and when it is used do not change. Only
+    for a policy whose `infer` reads nothing but its arguments (a local model): never
+    the scripted expert (it reads the twin, which the loop is stepping), a fault wrapper
+    (it reads the clock) or a remote policy (its failures belong to the step that asked).
+    """
+
+    def __init__(self, policy: PolicyFace, control_dt: float, delay_s: float,
+                 beside: bool = False) -> None:
         self.policy = policy
         self.dt = control_dt
         self.delay_s = delay_s
         self._pending: ChunkEvent | None = None
+        self._worker = (ThreadPoolExecutor(1, thread_name_prefix="policy-beside")
+                        if beside and self.delay_steps() > 0 else None)
+        self._computing: tuple[Request, Future] | None = None
 
     @property
     def in_flight(self) -> bool:
-        return self._pending is not None
+        return self._pending is not None or self._computing is not None
 
     def delay_steps(self) -> int:
         return math.ceil(self.delay_s / self.dt - 1e-9)
 
     def submit(self, req: Request) -> None:
-        out = self.policy.infer(req.policy_input, z_mod=req.z_mod, seed=req.seed, guide=req.guide)
-        # A stalled or slow policy (a fault, or a remote server) reports its extra time.
-        extra = float((out.get("timing") or {}).get("simulated_extra_s", 0.0))
-        latency = self.delay_s + extra
-        usable = req.obs_step + math.ceil(latency / self.dt - 1e-9)
-        self._pending = _chunk(out, req, usable, latency)
+        if self._worker is None:
+            self._pending = self._answered(req, self._infer(req))
+        else:
+            self._computing = (req, self._worker.submit(self._infer, req))
 
     def poll(self, step: int) -> ChunkEvent | None:
+        if self._computing is not None and step >= self._computing[0].obs_step + self.delay_steps():
+            req, answer = self._computing
+            self._computing = None
+            self._pending = self._answered(req, answer.result())  # its error surfaces here
         if self._pending is not None and step >= self._pending.usable_step:
             chunk, self._pending = self._pending, None
             return chunk
         return None
 
     def close(self) -> None:
-        pass
+        if self._worker is not None:
+            self._worker.shutdown(wait=True, cancel_futures=True)
+            self._computing = None
+
+    def _infer(self, req: Request) -> dict:
+        return self.policy.infer(req.policy_input, z_mod=req.z_mod, seed=req.seed,
+                                 guide=req.guide)
+
+    def _answered(self, req: Request, out: dict) -> ChunkEvent:
+        # A stalled or slow policy (a fault, or a remote server) reports its extra time.
+        extra = float((out.get("timing") or {}).get("simulated_extra_s", 0.0))
+        latency = self.delay_s + extra
+        usable = req.obs_step + math.ceil(latency / self.dt - 1e-9)
+        return _chunk(out, req, usable, latency)
 
 
 class ThreadedInference:
@@ -190,7 +221,7 @@ class PolicyChannel:
 
     def __init__(self, policy: PolicyFace, executor: Executor, safety: LoopSafety, *,
                  prompt: str, episode_seed: int, control_dt: float, delay_s: float,
-                 realtime: bool) -> None:
+                 realtime: bool, beside: bool = False) -> None:
         self.policy, self.executor, self.safety = policy, executor, safety
         self.prompt, self.episode_seed = prompt, episode_seed
         self.pending_since: float | None = None  # robot time of the request in flight
@@ -199,7 +230,7 @@ class PolicyChannel:
         self.inference: Inference = (
             ThreadedInference(policy, control_dt, step_clock=lambda: self._step)
             if realtime
-            else SimulatedInference(policy, control_dt, delay_s)
+            else SimulatedInference(policy, control_dt, delay_s, beside=beside)
         )
 
     def receive(self, step: int, t: float) -> Exchange:

@@ -40,6 +40,7 @@ class EpisodeParts:
     settle_steps: int
     delay_s: float
     realtime: bool = False
+    infer_beside: bool = False  # simulated time: the policy computes while the twin steps
     max_missed: int | None = None  # wall clock: more missed deadlines than this abort
     depth_enabled: bool = True
     stop: Callable[[], str | None] | None = None  # an operator's end (teleop): the reason
@@ -55,7 +56,7 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
         s.start(parts.meta)
     channel = PolicyChannel(parts.policy, ex, safety, prompt=parts.prompt, episode_seed=seed,
                             control_dt=parts.control_dt, delay_s=parts.delay_s,
-                            realtime=parts.realtime)
+                            realtime=parts.realtime, beside=parts.infer_beside)
     ending = Ending(parts.settle_steps, parts.max_missed)
     clock = LoopClock(parts.control_dt, twin, parts.realtime)
     wall0 = time.monotonic()

@@ -199,6 +199,8 @@ def _parts(ctx: RunContext, robot: Robot, policy: PolicyFace, seed: int) -> Epis
         settle_steps=round(cfg.task.settle_s / dt),
         delay_s=executor.latency_s(policy),
         realtime=ctx.realtime,
+        # a fault wrapper reads the clock: only the bare local model computes beside
+        infer_beside=policy is ctx.policy and policies.answers_from_input_alone(ctx.choice),
         max_missed=cfg.safety.supervisor.max_missed_deadlines,
         depth_enabled=ctx.depth,
         meta=meta,

@@ -66,6 +66,12 @@ def choose(spec: str | None, task_default: str, task_name: str) -> PolicyChoice:
     return PolicyChoice(spec, "config", spec)
 
 
+def answers_from_input_alone(choice: PolicyChoice) -> bool:
+    """A model on this machine: its chunk depends on the request alone (no twin, clock or
+    link), so on simulated time it may compute beside the loop (stack/runtime/channel.py)."""
+    return choice.kind in ("checkpoint", "config")
+
+
 def load(
     choice: PolicyChoice, *, scripted_factory: Any, seed: int = 0, transport: str = "default"
 ) -> Any:

@@ -28,3 +28,17 @@ def test_without_depth_nothing_is_rendered_for_depth_noise():
     m = measure("pick_vegetables", False, policy="scripted", overrides=SHORT, record=False)
     assert m["stages"]["depth_noise"] == 0.0 and m["stages"]["recording"] == 0.0
     assert m["stages"]["rendering"] > 0  # RGB still
+
+
+def test_a_model_computing_beside_the_loop_changes_nothing_of_the_episode():
+    ctx = assemble.prepare(robot="aloha_twin", task="fold", policy="core_tiny", faults=[],
+                           overrides=SHORT, depth=True, realtime=False)
+
+    def alone(parts):
+        assert parts.infer_beside  # a bare local model does, unless told otherwise
+        parts.infer_beside = False
+
+    plain = assemble.run_one(ctx, SEED, None, record=False, progress_desc=None, instrument=alone)
+    m = measure("fold", True, policy="core_tiny", overrides=SHORT, record=False)
+    assert m["summary"]["command_digest"] == plain["command_digest"]
+    assert m["stages"]["policy"] == 0.0 and m["beside"]["policy"] > 0  # not on the loop

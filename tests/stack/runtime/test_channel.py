@@ -1,5 +1,7 @@
 """The policy channel: a request's life, and an outage reported once per outage."""
 
+import threading
+
 import numpy as np
 
 from robots.aloha.interface import CameraFrame, Observation
@@ -49,10 +51,10 @@ def obs(t):
     return Observation(t, np.zeros(14), np.zeros(14), {"cam_high": frame})
 
 
-def run(policy, steps, delay_s=0.0):
+def run(policy, steps, delay_s=0.0, beside=False):
     ex = Executor()
     ch = PolicyChannel(policy, ex, Safety(), prompt="p", episode_seed=1, control_dt=0.02,
-                       delay_s=delay_s, realtime=False)
+                       delay_s=delay_s, realtime=False, beside=beside)
     kinds, chunks = [], []
     for step in range(steps):
         t = step * 0.02
@@ -76,3 +78,33 @@ def test_a_delayed_chunk_arrives_when_its_time_has_come():
     kinds, chunks, ex = run(Policy(failing=set()), steps=7, delay_s=0.05)  # 3 steps
     assert kinds == [] and chunks == [False, False, False, True, False, False, True]
     assert ex.added == [0, 3]  # one request in flight at a time
+
+
+class SeedEcho(Policy):
+    """Answers with its call seed in every cell, and notes the thread it ran on."""
+
+    def __init__(self) -> None:
+        super().__init__(failing=set())
+        self.threads: set[str] = set()
+
+    def infer(self, obs, z_mod=1, seed=0, guide=None):
+        self.threads.add(threading.current_thread().name)
+        out = super().infer(obs, z_mod, seed, guide)
+        out["actions"][:] = seed
+        return out
+
+
+def test_a_policy_computing_beside_the_loop_gives_the_same_chunks_at_the_same_steps():
+    alone, beside = SeedEcho(), SeedEcho()
+    kinds_a, chunks_a, ex_a = run(alone, steps=12, delay_s=0.05)
+    kinds_b, chunks_b, ex_b = run(beside, steps=12, delay_s=0.05, beside=True)
+    assert (kinds_a, chunks_a, ex_a.added) == (kinds_b, chunks_b, ex_b.added)
+    assert ex_b.added == [0, 3, 6]  # the 4th was in flight at the end (closing drops it)
+    assert alone.threads == {threading.current_thread().name}
+    assert len(beside.threads) == 1 and beside.threads != alone.threads
+
+
+def test_without_a_delay_a_chunk_is_computed_on_the_loop_thread_as_it_is_used_at_once():
+    p = SeedEcho()
+    _, chunks, _ = run(p, steps=3, delay_s=0.0, beside=True)
+    assert chunks == [True, True, True] and p.threads == {threading.current_thread().name}
