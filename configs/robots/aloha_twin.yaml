@@ -17,6 +17,9 @@ twin:
     height: 224
     rate_hz: 30.0          # ALOHA's cameras run at 30 frames per second
     depth: true
+    # Draw on the cameras' own thread beside the loop (twin/sensors.py); --realtime sets
+    # it: frames then arrive after their drawing time, as a real camera's do.
+    own_thread: false
   depth_noise:
     model: camera          # clean | camera (holes, edge noise, quantization) | pseudo
     params: {}             # twin.depth_noise.DepthNoise fields, e.g. {axial_noise: 0.004}

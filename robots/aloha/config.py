@@ -25,6 +25,9 @@ class CameraConfig:
     height: int = 224
     rate_hz: float = 30.0  # frames per second of each camera (ALOHA's cameras run at 30)
     depth: bool = True
+    # The twin's cameras draw on their own thread, beside the loop (twin/sensors.py): the
+    # wall clock's way (--realtime sets it), not simulated time's (that draws what is read).
+    own_thread: bool = False
 
     def __post_init__(self) -> None:
         _positive(self.rate_hz, "camera.rate_hz")

@@ -110,6 +110,8 @@ class TwinBackend:
         if self._closed:
             return
         self._closed = True
+        if self.sensors is not None:
+            self.sensors.close()
         if self.world is not None:
             self.world.close()
         self.world = self.sensors = None
@@ -123,8 +125,9 @@ class TwinBackend:
             noise = DepthNoise(model=noise_cfg.model, **noise_cfg.params)
         except (TypeError, ValueError) as e:
             raise RobotError(f"aloha_twin: twin.depth_noise: {e}") from None
+        cam = self.twin_cfg.camera
         self.sensors = CameraSensors(
-            self.world, noise=noise, rate_hz=self.twin_cfg.camera.rate_hz, seed=self.seed
+            self.world, noise=noise, rate_hz=cam.rate_hz, seed=self.seed, own_thread=cam.own_thread
         )
         for fault in self._faults:
             self.sensors.add_fault(fault)

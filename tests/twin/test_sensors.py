@@ -1,3 +1,5 @@
+import threading
+
 import numpy as np
 import pytest
 
@@ -130,3 +132,29 @@ def test_with_a_fault_installed_a_lazy_read_is_eager(world):
     s.add_fault(Log())
     rgb, _, depth, _ = s.read(lazy=True)["cam_high"]
     assert isinstance(rgb, np.ndarray) and isinstance(depth, np.ndarray)
+
+
+def test_cameras_on_their_own_thread_deliver_the_pixels_of_each_capture(world):
+    """The wall clock's cameras: each delivered capture has the pixels the caller's thread
+    draws for it (same state, same noise); which captures arrive depends on the clock."""
+    noise = DepthNoise(model="camera")
+    world.reset(1)
+    beside = CameraSensors(world, noise=noise, seed=4, own_thread=True)
+    assert any(t.name == "twin-cameras" for t in threading.enumerate())
+    here = CameraSensors(world, noise=noise, seed=4)
+    for _ in range(6):
+        first = beside.read()  # an episode's first frame is waited for: never None
+        assert first["cam_high"][0] is not None
+        world.advance(0.02)
+    beside.close()
+    assert not any(t.name == "twin-cameras" for t in threading.enumerate())
+    stamp = first["cam_high"][1]
+    world.reset(1)  # back to the delivered capture's state, drawn on this thread
+    while world.time < stamp - 1e-9:
+        here.read()
+        world.advance(0.02)
+    drawn = here.read()
+    assert drawn["cam_high"][1] == stamp
+    for cam in drawn:
+        assert np.array_equal(drawn[cam][0], first[cam][0])
+        assert np.array_equal(drawn[cam][2], first[cam][2])
