@@ -84,6 +84,9 @@ def prepare(
     # A real robot does not wait for a chunk: its loop keeps the wall clock and its policy
     # runs on its own worker (DESIGN.md section 3), with or without --realtime.
     realtime = realtime or cfg.robot.backend == "real"
+    if realtime and cfg.robot.backend == "twin":
+        # on the wall clock the twin's cameras draw beside the loop, as a real camera does
+        cfg.robot.twin.camera.own_thread = True
     ctx = RunContext(cfg=cfg, choice=choice, faults=parsed, depth=depth, realtime=realtime)
     if choice.kind != "scripted":
         ctx.policy = policies.load(choice, scripted_factory=None, transport=transport,
@@ -202,6 +205,8 @@ def _parts(ctx: RunContext, robot: Robot, policy: PolicyFace, seed: int) -> Epis
         settle_steps=round(cfg.task.settle_s / dt),
         delay_s=executor.latency_s(policy),
         realtime=ctx.realtime,
+        # a fault wrapper reads the clock: only the bare local model computes beside
+        infer_beside=policy is ctx.policy and policies.answers_from_input_alone(ctx.choice),
         max_missed=cfg.safety.supervisor.max_missed_deadlines,
         depth_enabled=ctx.depth,
         meta=meta,
