@@ -46,8 +46,11 @@ class ClothesMotion:
     hold_s: float = 0.4  # the fingers close slowly on cloth: lift once they pinch
     sleeve_carry_s: float = 2.0
     # The right arm starts its sleeve this much later: both grippers, closing across the
-    # sleeves (along x), would meet near the middle (their gripper bars collide).
-    sleeve_stagger_s: float = 2.2
+    # sleeves (along x), would meet near the middle (their gripper bars collide). At 2.2 s
+    # the right one's carry reached the middle while the left was still rising there: the
+    # executor's arm-arm margin held it 5-7 cm behind its plan mid-carry (stack, seed
+    # 60000); from 3.0 s on its carry's second half starts once the left has backed out.
+    sleeve_stagger_s: float = 3.0
     fold_carry_s: float = 3.0
     lay_s: float = 0.2
     open_s: float = 0.4
