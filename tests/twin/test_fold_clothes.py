@@ -308,3 +308,38 @@ def test_expert_plans_a_smooth_first_fold(world):
     plan = expert._plans[0]
     assert plan.max_speed()[list(scene.ARM_INDICES)].max() <= expert.motion.max_joint_speed + 0.05
     assert expert.end_time == pytest.approx(world.time + expert.motion.total)
+
+
+def _arm_geoms(model: mujoco.MjModel, prefix: str) -> list[int]:
+    root = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, prefix)
+    out = []
+    for g in range(model.ngeom):
+        b = model.geom_bodyid[g]
+        while b > 0 and b != root:
+            b = model.body_parentid[b]
+        if b == root and model.geom_contype[g]:
+            out.append(g)
+    return out
+
+
+def test_sleeve_plan_keeps_the_arms_apart(world):
+    """The stack's executor keeps the arms 3 cm apart (executor.limits.collision
+    .min_distance) and pushes them off their plans inside that: the sleeves' plan, in
+    which both grippers work near the middle in turn, must stay clear of it (a 2.2 s
+    stagger or a 10 cm back-out put the gripper bars within 0-2 cm, or through each
+    other)."""
+    world.reset(3)
+    expert = world.expert()
+    expert.reset()
+    expert.infer({}, horizon=17, dt=0.02)
+    plan = expert._plans[0]
+    model = expert.planner.model
+    data = mujoco.MjData(model)
+    left, right = (_arm_geoms(model, p) for p in scene.ARM_PREFIXES)
+    nearest = math.inf
+    for q in plan.q[::5]:
+        data.qpos[:] = expert.planner._qfull(q)
+        mujoco.mj_kinematics(model, data)
+        nearest = min(nearest, *(mujoco.mj_geomDistance(model, data, a, b, 0.2, None)
+                                 for a in left for b in right))
+    assert nearest >= 0.04

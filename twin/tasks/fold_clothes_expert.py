@@ -68,7 +68,10 @@ class ClothesMotion:
     crease_release_offset: float = 0.04
     arc_slack: float = 0.01
     retreat_height: float = 0.06
-    sleeve_retreat_out: float = 0.10  # after a sleeve, back out toward the arm's own side
+    # After a sleeve, back out toward the arm's own side this far: at 10 cm the left arm's
+    # gripper bar stayed 0-2 cm from the right one's while that laid its sleeve and rose
+    # (the plan's arm-arm distance; the executor keeps 3 cm and pushed the right arm off)
+    sleeve_retreat_out: float = 0.16
     sleeve_backout_s: float = 0.5  # at once: the executor keeps the arms 3 cm apart, and the
     # left one, lingering near the middle, pushed the right off its sleeve
     max_joint_speed: float = 1.5  # rad/s, arm joints, in the plan
