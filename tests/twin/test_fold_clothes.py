@@ -343,3 +343,36 @@ def test_sleeve_plan_keeps_the_arms_apart(world):
         nearest = min(nearest, *(mujoco.mj_geomDistance(model, data, a, b, 0.2, None)
                                  for a in left for b in right))
     assert nearest >= 0.04
+
+
+def test_re_lay_drags_only_a_crease_end_left_short(world):
+    """After the second fold the expert reads the garment: a folded packet needs nothing
+    (both arms stay still); a crease whose left end fell back 4 cm is pinched where it lies
+    and dragged past the shoulders by the left arm alone."""
+    world.reset(4)
+    task = world.task
+    mesh, s = task.mesh, task.mesh.shape
+    flat = world.ground_truth()["cloth/flat_vertices"]
+    local = local_layout(mesh, flat[0, 2])
+    folded = second_fold(mesh, first_fold(mesh, fold_sleeve(mesh, fold_sleeve(mesh, local, -1), 1)))
+    expert = world.expert()
+    starts = expert.planner.pinch_poses(world.qpos14())
+    place = _placement(flat, mesh)
+    assert expert._re_lay(to_world(folded, *place), starts) is None
+
+    short = folded.copy()
+    c = s.sleeve_cols + 1  # the left arm's crease column, and its neighbours
+    k = np.isin(mesh.col, [c - 1, c, c + 1]) & (mesh.row == s.body_rows // 2)
+    short[k, 1] -= 0.04
+    verts = to_world(short, *place)
+    left, right = expert._re_lay(verts, starts)
+    assert len(right.segments) == 1 and np.allclose(right.p, starts[1][0])  # still
+    crease = verts[mesh.index(c, s.body_rows // 2)]
+    grasp = left.segments[1].p1  # after the approach and the descent
+    assert np.linalg.norm(grasp[:2] - crease[:2]) < 1e-6
+    shoulder = verts[mesh.index(c, s.body_rows)]
+    along = shoulder[:2] - verts[mesh.index(c, s.body_rows // 4 * 3)][:2]
+    along /= np.linalg.norm(along)
+    released = next(seg for seg in left.segments if seg.g1 > seg.g0).p0  # opening
+    past = float(np.dot(released[:2] - shoulder[:2], along))
+    assert past == pytest.approx(expert.motion.re_lay_offset, abs=1e-3)

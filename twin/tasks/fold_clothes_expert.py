@@ -31,7 +31,7 @@ from .pinch_motion import ArmPath, PinchPlanner, down_rot
 if TYPE_CHECKING:
     from .base import WorldView
 
-PHASES = ("sleeves", "first_fold", "second_fold")
+PHASES = ("sleeves", "first_fold", "second_fold", "re_lay")
 Z0 = scene.TABLE_CENTER[2] + scene.TABLE_HALF[2]
 
 
@@ -75,8 +75,23 @@ class ClothesMotion:
     sleeve_backout_s: float = 0.5  # at once: the executor keeps the arms 3 cm apart, and the
     # left one, lingering near the middle, pushed the right off its sleeve
     max_joint_speed: float = 1.5  # rad/s, arm joints, in the plan
+    # Re-lay (closed loop, from ground truth once the second fold has settled): where an
+    # end of the crease lies more than `re_lay_gap` short of the shoulders (a crease end
+    # whose grasp slipped in the carry fell back 4-5 cm), that arm pinches the crease where
+    # it lies on the packet and drags it onto the shoulders; otherwise both arms stay still.
+    re_lay_gap: float = 0.015
+    re_lay_lift: float = 0.015  # up from the crease, to drag it over the packet
+    re_lay_offset: float = 0.02  # past the shoulders along the fold
+    re_lay_pinch: float = 0.003  # pinch point above the crease's vertices (tips under them)
+    re_lay_lift_s: float = 0.4
+    drag_s: float = 1.5
 
     def duration(self, phase: str) -> float:
+        if phase == "re_lay":
+            return (self.approach_s + self.descend_s + self.settle_s + self.close_s
+                    + self.hold_s + 2 * self.re_lay_lift_s + self.drag_s + self.lay_s
+                    + self.open_s + self.retreat_s
+                    + self.rest_s)
         carry = self.sleeve_carry_s if phase == "sleeves" else self.fold_carry_s
         sleeves = phase == "sleeves"
         return (
@@ -147,7 +162,11 @@ class ClothesExpert:
         verts = self.world.ground_truth()["cloth/vertices"]
         starts = self.planner.pinch_poses(q14)
         paths = getattr(self, f"_{phase}")(verts, starts)
-        q = self.planner.follow(q14, paths, self.motion.duration(phase))
+        n = round(self.motion.duration(phase) / self.sample_dt)
+        if paths is None:  # nothing to do: stay still
+            q = np.repeat(np.asarray(q14, dtype=np.float64)[None], n + 1, axis=0)
+        else:
+            q = self.planner.follow(q14, paths, self.motion.duration(phase))
         self._plans.append(JointTrajectory(t0, self.sample_dt, q))
 
     def _vertex(self, verts: np.ndarray, c: float, r: float) -> np.ndarray:
@@ -224,6 +243,45 @@ class ClothesExpert:
         return self._garment_fold(verts, starts, cols, s.body_rows // 2, s.body_rows,
                                   m.crease_pinch_height, m.crease_release_offset,
                                   m.crease_release_height)
+
+    def _re_lay(self, verts, starts) -> list[ArmPath] | None:
+        """Each arm whose crease end lies short of the shoulders drags it there (a pinch
+        where the crease lies, a short lift, a straight drag along the fold, lay, open)."""
+        s, m = self.mesh.shape, self.motion
+        cols = (s.sleeve_cols + 1, s.sleeve_cols + s.body_cols - 1)
+        paths, any_short = [], False
+        for start, c, sign in zip(starts, cols, (1.0, -1.0), strict=True):
+            crease = self._vertex(verts, c, s.body_rows // 2)
+            shoulder = self._vertex(verts, c, s.body_rows)
+            fold = _horizontal(shoulder - self._vertex(verts, c, s.body_rows // 4 * 3))
+            gap = float(np.dot(shoulder[:2] - crease[:2], fold[:2]))
+            path = ArmPath(start[0], start[1], scene.GRIPPER_OPEN)
+            if gap <= m.re_lay_gap:
+                paths.append(path.to(m.duration("re_lay")))
+                continue
+            any_short = True
+            g = crease + [0.0, 0.0, m.re_lay_pinch]
+            lifted = g + [0.0, 0.0, m.re_lay_lift]
+            dragged = lifted + fold * (gap + m.re_lay_offset)
+            laid = g + fold * (gap + m.re_lay_offset)  # pressed down: let go from the lift,
+            up = laid + [0.0, 0.0, m.retreat_height]  # it fell back 2 cm (seed 60000)
+            (
+                path.to(m.approach_s, g + [0.0, 0.0, m.hover], scene.GRIPPER_OPEN,
+                        rot=down_rot(sign * fold[:2]))
+                .to(m.descend_s, g)
+                .to(m.settle_s)
+                .to(m.close_s, grip=scene.GRIPPER_CLOSED)
+                .to(m.hold_s)
+                .to(m.re_lay_lift_s, lifted)
+                .to(m.drag_s, dragged)
+                .to(m.re_lay_lift_s, laid)
+                .to(m.lay_s)
+                .to(m.open_s, grip=scene.GRIPPER_OPEN)
+                .to(m.retreat_s, up)
+                .to(m.rest_s)
+            )
+            paths.append(path)
+        return paths if any_short else None
 
     def _garment_fold(self, verts, starts, cols, near_row, far_row, pinch, offset,
                       release_height) -> list[ArmPath]:
