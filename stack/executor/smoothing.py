@@ -28,6 +28,7 @@ class Smoother:
         self.inp.max_jerk = np.asarray(desc.jmax, float) * cfg.jerk_scale
         self.inp.target_velocity = np.zeros(self.n)
         self.inp.target_acceleration = np.zeros(self.n)
+        self.lo, self.hi = np.asarray(desc.lo, float), np.asarray(desc.hi, float)
         self.holding = False
         self.error = ""  # the last ruckig error, if a step failed
 
@@ -53,8 +54,7 @@ class Smoother:
         if not self.holding:
             self.inp.target_position = target
         if self._update():
-            out[:] = self.out.new_position
-            self.out.pass_to_input(self.inp)
+            self._advance(out)
             return True
         self.inp.synchronization = ruckig.Synchronization.No
         ok = self._update()
@@ -67,9 +67,24 @@ class Smoother:
         if not ok:
             out[:] = self.inp.current_position
             return False
+        self._advance(out)
+        return not braked
+
+    def _advance(self, out: np.ndarray) -> None:
+        """Take ruckig's step, stopped at the joint ranges. Community ruckig has no
+        position limits: a joint that arrives at a target on its bound still moving
+        (a gripper opened fully, quickly) overshoots it by a hair, which the guard would
+        refuse and hold the whole command for. Such a joint stops on its bound instead."""
         out[:] = self.out.new_position
         self.out.pass_to_input(self.inp)
-        return not braked
+        past = (out < self.lo) | (out > self.hi)
+        if past.any():
+            np.clip(out, self.lo, self.hi, out=out)
+            v, a = np.array(self.inp.current_velocity), np.array(self.inp.current_acceleration)
+            v[past] = 0.0
+            a[past] = 0.0
+            self.inp.current_position = out.copy()
+            self.inp.current_velocity, self.inp.current_acceleration = v, a
 
     def _update(self) -> bool:
         try:
