@@ -24,3 +24,11 @@ checkpoint_every: 1000
 keep_checkpoints: 3
 log_every: 50
 rerun: true
+# Appearance augmentation of the frames the policy sees (stack/train/augment.py), on by
+# default since the validation-fabric probe (docs/training.md, "Encoder comparison"):
+# with it, unseen fabrics were grasped 14 of 18 times; without it 1 of 18.
+jitter_brightness: 0.4
+jitter_contrast: 0.4
+jitter_saturation: 0.5
+jitter_hue: 0.1
+crop_scale: 0.8
