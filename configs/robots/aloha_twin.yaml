@@ -17,8 +17,10 @@ twin:
     height: 224
     rate_hz: 30.0          # ALOHA's cameras run at 30 frames per second
     depth: true
-    # Draw on the cameras' own thread beside the loop (twin/sensors.py); --realtime sets
-    # it: frames then arrive after their drawing time, as a real camera's do.
+    # Draw on the cameras' own thread beside the loop (twin/sensors.py; for --realtime):
+    # frames then arrive after their drawing time, as a real camera's do. Off: on this
+    # 2-core CPU drawing all three cameras at 224 px takes longer than the 33 ms frame
+    # period, so frames arrive 0.1 s old and the monitors hold (twin/README.md, round 3).
     own_thread: false
   depth_noise:
     model: camera          # clean | camera (holes, edge noise, quantization) | pseudo

@@ -84,9 +84,6 @@ def prepare(
     # A real robot does not wait for a chunk: its loop keeps the wall clock and its policy
     # runs on its own worker (DESIGN.md section 3), with or without --realtime.
     realtime = realtime or cfg.robot.backend == "real"
-    if realtime and cfg.robot.backend == "twin":
-        # on the wall clock the twin's cameras draw beside the loop, as a real camera does
-        cfg.robot.twin.camera.own_thread = True
     ctx = RunContext(cfg=cfg, choice=choice, faults=parsed, depth=depth, realtime=realtime)
     if choice.kind != "scripted":
         ctx.policy = policies.load(choice, scripted_factory=None, transport=transport,
