@@ -14,7 +14,6 @@ import time
 from typing import Protocol
 
 import cv2
-import numpy as np
 
 from robots.aloha.driver import CameraReading
 
@@ -31,43 +30,55 @@ class Camera(Protocol):
 
     def read(self) -> CameraReading | None: ...
 
+class CameraThread:
+    """What every driver camera shares: one reader thread that keeps the newest reading
+    under a lock, started and stopped in bounded time (a thread still inside FFmpeg or a
+    vendor SDK when the interpreter exits aborts the process). Subclasses grab in `_run`
+    and hand each reading to `_publish`."""
 
-class OpenCVCamera:
-    def __init__(self, source: str | int, width: int = 640, height: int = 480,
-                 fps: float = 30.0, size: tuple[int, int] | None = None,
-                 reopen_s: float = 0.5):
-        self.source = int(source) if str(source).isdigit() else source
-        self.width, self.height, self.fps = width, height, fps
-        self.size = tuple(size) if size else None  # (width, height) the stack wants
-        self.reopen_s = reopen_s
+    def __init__(self, thread_name: str) -> None:
         self.frames = 0
         self.failures = 0
         self.last_error = ""
-        self._latest: tuple[np.ndarray, float] | None = None
+        self._thread_name = thread_name
+        self._reading: CameraReading | None = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
     def start(self) -> None:
-        self._thread = threading.Thread(target=self._run, name=f"camera-{self.source}",
-                                        daemon=True)
+        self._thread = threading.Thread(target=self._run, name=self._thread_name, daemon=True)
         self._thread.start()
 
     def stop(self, wait_s: float = 1.0) -> None:
-        """Ends the thread (a read in flight ends at the next frame or its timeout): a
-        capture thread still in FFmpeg when the interpreter exits aborts the process."""
+        """Ends the thread (a read in flight ends at the next frame or its timeout)."""
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=wait_s)
 
-    def latest(self) -> tuple[np.ndarray, float] | None:
-        with self._lock:
-            return self._latest
-
     def read(self) -> CameraReading | None:
-        """The newest frame as the driver returns it (the `Camera` face)."""
-        got = self.latest()
-        return None if got is None else CameraReading(got[0], got[1])
+        """The newest reading, at once (the `Camera` face)."""
+        with self._lock:
+            return self._reading
+
+    def _publish(self, reading: CameraReading) -> None:
+        with self._lock:
+            self._reading = reading
+        self.frames += 1
+
+    def _run(self) -> None:
+        raise NotImplementedError
+
+
+class OpenCVCamera(CameraThread):
+    def __init__(self, source: str | int, width: int = 640, height: int = 480,
+                 fps: float = 30.0, size: tuple[int, int] | None = None,
+                 reopen_s: float = 0.5):
+        self.source = int(source) if str(source).isdigit() else source
+        super().__init__(f"camera-{self.source}")
+        self.width, self.height, self.fps = width, height, fps
+        self.size = tuple(size) if size else None  # (width, height) the stack wants
+        self.reopen_s = reopen_s
 
     def _open(self) -> cv2.VideoCapture:
         # bounded opens and reads: a source that goes quiet must not hold this thread (a
@@ -92,9 +103,7 @@ class OpenCVCamera:
                 rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
                 if self.size and (rgb.shape[1], rgb.shape[0]) != self.size:
                     rgb = cv2.resize(rgb, self.size, interpolation=cv2.INTER_AREA)
-                with self._lock:
-                    self._latest = (rgb, stamp)
-                self.frames += 1
+                self._publish(CameraReading(rgb, stamp))
             cap.release()
             self.failures += 1
             self.last_error = f"{self.source}: no frame; reopening"

@@ -13,12 +13,12 @@ OpenCV colour camera (camera.py).
 from __future__ import annotations
 
 import contextlib
-import threading
 import time
 
 import numpy as np
 
 from robots.aloha.driver import CameraReading, DriverError
+from robots.aloha.drivers.camera import CameraThread
 
 MM = 0.001
 
@@ -30,32 +30,12 @@ def depth_metres(mm: np.ndarray) -> np.ndarray:
     return d
 
 
-class StreamDepthCamera:
+class StreamDepthCamera(CameraThread):
     def __init__(self, source: str, size: tuple[int, int] | None = None,
                  reopen_s: float = 0.5, timeout_s: float = 2.0):
+        super().__init__(f"depth-{source}")
         self.source, self.size = source, tuple(size) if size else None  # (width, height)
         self.reopen_s, self.timeout_s = reopen_s, timeout_s
-        self.frames = self.failures = 0
-        self.last_error = ""
-        self._latest: tuple[np.ndarray, float] | None = None
-        self._lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-
-    def start(self) -> None:
-        self._thread = threading.Thread(target=self._run, name=f"depth-{self.source}",
-                                        daemon=True)
-        self._thread.start()
-
-    def stop(self, wait_s: float = 1.0) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=wait_s)
-
-    def read(self) -> CameraReading | None:
-        with self._lock:
-            got = self._latest
-        return None if got is None else CameraReading(None, float("nan"), got[0], got[1])
 
     def _run(self) -> None:
         import av  # the stack's dependency; imported here so the colour path needs nothing
@@ -74,9 +54,7 @@ class StreamDepthCamera:
                                                f"({frame.format.name})")
                             break
                         depth = depth_metres(self._resized(mm))
-                        with self._lock:
-                            self._latest = (depth, stamp)
-                        self.frames += 1
+                        self._publish(CameraReading(None, float("nan"), depth, stamp))
                         if self._stop.is_set():
                             return
             except (OSError, av.error.FFmpegError) as e:
@@ -92,7 +70,7 @@ class StreamDepthCamera:
         return cv2.resize(mm, self.size, interpolation=cv2.INTER_NEAREST)
 
 
-class RealSenseCamera:
+class RealSenseCamera(CameraThread):
     """A RealSense's colour and depth, depth aligned to colour (pyrealsense2)."""
 
     def __init__(self, serial: str, width: int = 640, height: int = 480, fps: int = 30,
@@ -102,29 +80,10 @@ class RealSenseCamera:
         except ImportError:
             raise DriverError(f"camera realsense:{serial} needs pyrealsense2: "
                               "pip install pyrealsense2 on the robot's computer") from None
+        super().__init__(f"realsense-{serial}")
         self.rs, self.serial = rs, serial
         self.width, self.height, self.fps = width, height, fps
         self.size = tuple(size) if size else None
-        self.frames = self.failures = 0
-        self.last_error = ""
-        self._latest: CameraReading | None = None
-        self._lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-
-    def start(self) -> None:
-        self._thread = threading.Thread(target=self._run, name=f"realsense-{self.serial}",
-                                        daemon=True)
-        self._thread.start()
-
-    def stop(self, wait_s: float = 1.0) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=wait_s)
-
-    def read(self) -> CameraReading | None:
-        with self._lock:
-            return self._latest
 
     def _run(self) -> None:
         rs = self.rs
@@ -145,9 +104,7 @@ class RealSenseCamera:
                     depth = units.astype(np.float32) * np.float32(scale)
                     depth[units == 0] = np.nan
                     rgb, depth = self._resized(rgb, depth)
-                    with self._lock:
-                        self._latest = CameraReading(rgb, stamp, depth, stamp)
-                    self.frames += 1
+                    self._publish(CameraReading(rgb, stamp, depth, stamp))
             except RuntimeError as e:  # pyrealsense2's errors: unplugged, no frame in time
                 self.last_error = f"realsense:{self.serial}: {e}"
             finally:

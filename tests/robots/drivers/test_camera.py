@@ -32,14 +32,15 @@ def test_a_video_file_gives_rgb_frames_resized_and_stamped(tmp_path):
     t0 = time.monotonic()
     cam.start()
     wait_for(cam, 20)
-    rgb, stamp = cam.latest()
+    got = cam.read()
+    rgb, stamp = got.rgb, got.rgb_stamp
     cam.stop()
     assert cam.frames == 20 and rgb.shape == (24, 32, 3) and rgb.dtype == np.uint8
     assert t0 <= stamp <= time.monotonic()
     assert rgb[..., 0].mean() > 150 and rgb[..., 2].mean() < 20  # red is channel 0 in RGB
     # the file ended: the frame stays, its stamp ages, and a read does not block
     t = time.monotonic()
-    assert cam.latest()[1] == stamp and time.monotonic() - t < 0.01
+    assert cam.read().rgb_stamp == stamp and time.monotonic() - t < 0.01
     assert cam.failures >= 1
 
 
@@ -55,7 +56,7 @@ def test_the_emulators_mjpeg_stream_opens_as_a_camera():
             if cam.frames >= 3:
                 break
         assert cam.frames >= 3
-        rgb, _ = cam.latest()
+        rgb = cam.read().rgb
         assert rgb.shape == (48, 64, 3) and abs(int(rgb[..., 0].mean()) - 200) < 10
     finally:
         cam.stop()
