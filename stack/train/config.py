@@ -54,6 +54,10 @@ class TrainConfig:
     sensor_holes: float = 0.0  # share of samples given the depth camera's holes; 0 = off
     sensor_px: int = 224  # the depth camera's frame size, where its holes are drawn
     creep_speed: float = 0.0  # rad/s: commands creeping slower are cut from the chunks; 0 = off
+    # How a batch is shared among the --data datasets (stack/train/mix.py): 1 = one
+    # permutation over all frames (shares follow frame counts); p < 1 = fixed slots per
+    # batch in proportion to frames ** p, at least one each (0.5: square root; 0: equal).
+    mix_power: float = 1.0
     seed: int = 0
     device: str = "auto"  # auto | cpu | cuda | cuda:N
     threads: int = 0  # torch intra-op threads on CPU; 0 = torch's default
@@ -101,6 +105,8 @@ class TrainConfig:
         need(0.0 <= self.sensor_holes <= 1.0, "sensor_holes must be a share in [0, 1]")
         need(self.creep_speed >= 0.0, "creep_speed must be >= 0 (rad/s; 0 = off)")
         need(self.sensor_px >= 8, "sensor_px must be >= 8 (the depth camera's frame size)")
+        need(0.0 <= self.mix_power <= 1.0,
+             "mix_power must be in [0, 1] (1 = by frames, 0.5 = square root, 0 = equal shares)")
         need(self.val_episodes >= 0, "val_episodes must be >= 0")
         need(
             self.val_every >= 1 and self.val_batches >= 1, "val_every and val_batches must be >= 1"

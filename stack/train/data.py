@@ -304,14 +304,17 @@ class BatchOrder:
     run would have, and any number of processes can take their slice of the same batch.
     """
 
-    def __init__(self, n: int, batch: int, seed: int) -> None:
-        self.n, self.batch, self.seed = n, batch, seed
+    def __init__(self, n: int, batch: int, seed: int, stream: int = 0) -> None:
+        """`stream` > 0: another sequence of permutations for the same seed (one per
+        dataset of a mixed batch, stack/train/mix.py); 0 is the single-order stream."""
+        self.n, self.batch, self.seed, self.stream = n, batch, seed, stream
         self._epoch, self._perm = -1, np.empty(0, np.int64)
 
     def _permutation(self, epoch: int) -> np.ndarray:
         if epoch != self._epoch:
             self._epoch = epoch
-            self._perm = np.random.default_rng([self.seed, epoch]).permutation(self.n)
+            key = [self.seed, epoch] if self.stream == 0 else [self.seed, self.stream, epoch]
+            self._perm = np.random.default_rng(key).permutation(self.n)
         return self._perm
 
     def at(self, step: int) -> np.ndarray:

@@ -24,7 +24,9 @@ from torch.optim.swa_utils import AveragedModel
 import policy
 from policy import efficientnet
 from stack import config as stack_config
+from stack.data.digest import dataset_digest
 from stack.errors import UserError
+from stack.recorder.provenance import code_revision
 from stack.runtime.progress import bar
 from stack.train import state as ckpt
 from stack.train.augment import (
@@ -35,9 +37,10 @@ from stack.train.augment import (
     state_noise,
 )
 from stack.train.config import TrainConfig
-from stack.train.data import BatchOrder, DemoData
+from stack.train.data import LEROBOT, BatchOrder, DemoData
 from stack.train.distributed import Place, setup
 from stack.train.metrics import METRICS, MetricsLog
+from stack.train.mix import MixedOrder, batch_order
 from stack.train.optim import make_optimizer, set_lr
 
 # Keys that may change between a run and its resume (they do not change what is learned).
@@ -100,7 +103,8 @@ def build_model(
 def init_lineage(path: str, meta: dict) -> dict:
     """An init checkpoint's provenance: where it was, how it was trained, on what (and,
     nested, its own init), so a fine-tuned checkpoint carries its whole recipe."""
-    keep = ("command", "step", "elapsed_s", "device", "data", "init_from")
+    keep = ("command", "step", "elapsed_s", "device", "data", "data_sources", "data_mix",
+            "train_config", "policy_config", "code_revisions", "init_from")
     return {"path": str(path), **{k: meta[k] for k in keep if k in meta}}
 
 
@@ -185,6 +189,7 @@ class Run:
     meta: dict
     train_ids: np.ndarray  # sample ids trained on
     val_ids: np.ndarray  # held-out sample ids (may be empty)
+    order: BatchOrder | MixedOrder  # step -> positions into train_ids
 
 
 def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool, meta: dict) -> Run:
@@ -211,6 +216,8 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool, me
         cfg.creep_speed,
     )
     train_ids, val_ids = data.split(cfg.val_episodes)
+    order, mix = batch_order(data.ep_dataset[data.ep_of[train_ids]], cfg.batch, cfg.seed,
+                             cfg.mix_power)
     model, stats, lineage = build_model(cfg, pcfg, data.stats())
     if lineage is not None:
         meta = {**meta, "init_from": lineage}
@@ -221,13 +228,15 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool, me
         else None
     )
     opt = make_optimizer(model, cfg)
-    start = 0
+    start, revisions = 0, []
     if have:
         doc, tensors = ckpt.read_state(have[-1])
         _check_resume(doc, cfg, data.describe(train_ids), have[-1])
         ckpt.restore(doc, tensors, model, ema, opt, place.device)
-        start = int(doc["step"])
+        start, revisions = int(doc["step"]), list(doc.get("code_revisions", []))
         meta = {**meta, "elapsed_before_s": doc.get("elapsed_s", 0.0)}
+    if not revisions or revisions[-1] != code_revision():  # each session's code, in order
+        revisions.append(code_revision())
     if len(val_ids):
         meta = {**meta, "validation_data": data.describe(val_ids)}
     if pcfg.image_encoder != "scratch":  # where its starting weights came from
@@ -238,6 +247,9 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool, me
     meta = {
         **meta,
         "data": data.describe(train_ids),
+        "data_mix": mix,
+        "data_sources": data_sources(data_roots, data),
+        "code_revisions": revisions,
         "train_config": stack_config.to_dict(cfg),
         "policy_config": pcfg.name,
         "device": place.describe(),
@@ -245,7 +257,20 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool, me
         "dataset_frames": len(data),
         "torch": torch.__version__,
     }
-    return Run(cfg, place, data, model, stats, opt, ema, start, meta, train_ids, val_ids)
+    return Run(cfg, place, data, model, stats, opt, ema, start, meta, train_ids, val_ids, order)
+
+
+def data_sources(roots: list[str], data: DemoData) -> list[dict]:
+    """Per --data: its absolute path and the digest of the files read from it
+    (stack/data/digest.py), aligned with meta["data"]."""
+    out = []
+    for d, root in enumerate(roots):
+        lerobot = root.startswith(LEROBOT)
+        folder = Path(root.removeprefix(LEROBOT))
+        episodes = [e.path for e, k in zip(data.episodes, data.ep_dataset, strict=True) if k == d]
+        out.append({"path": f"{LEROBOT if lerobot else ''}{folder.resolve()}",
+                    **dataset_digest(folder, lerobot, None if lerobot else episodes)})
+    return out
 
 
 def _window_row(
@@ -308,7 +333,6 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
         # batch, get no gradient: DDP must be told to expect that.
         ids = [place.device.index] if place.device.type == "cuda" else None
         loss_fn = DistributedDataParallel(loss_fn, device_ids=ids, find_unused_parameters=True)
-    order = BatchOrder(len(run.train_ids), cfg.batch, cfg.seed)
     log = MetricsLog(out, run.start, cfg.rerun) if place.main else None
     pbar = bar(
         cfg.steps, f"train {run.meta['policy_config']}", "step", enabled=progress and place.main
@@ -321,7 +345,7 @@ def train(run: Run, out: Path, progress: bool = True) -> dict:
     params = [p for p in model.parameters() if p.requires_grad]
     try:  # an error or Ctrl-C still closes train.rrd (its footer) and the progress bar
         for step in range(run.start, cfg.steps):
-            lrs, loss, info, norm = _optimize(run, loss_fn, params, _batch(run, order, step),
+            lrs, loss, info, norm = _optimize(run, loss_fn, params, _batch(run, step),
                                               step)
             window.add(loss, info, norm)
             done = step + 1
@@ -358,12 +382,12 @@ def _log_row(run: Run, row: dict, val_now: bool, log: MetricsLog | None, pbar: A
     )
 
 
-def _batch(run: Run, order: BatchOrder, step: int) -> dict:
+def _batch(run: Run, step: int) -> dict:
     """This rank's share of the step's batch, augmented (seeded by step and rank), on
     the device."""
     cfg, place = run.cfg, run.place
     per = cfg.batch // place.world
-    ids = run.train_ids[order.at(step)[place.rank * per : (place.rank + 1) * per]]
+    ids = run.train_ids[run.order.at(step)[place.rank * per : (place.rank + 1) * per]]
 
     def rng(stream: int) -> np.random.Generator:
         return np.random.default_rng([cfg.seed, step, place.rank, stream])
@@ -435,9 +459,11 @@ def _checkpoint(run: Run, out: Path, step: int, elapsed: float) -> None:
         state = {
             "train_config": meta["train_config"],
             "data": meta["data"],
+            "code_revisions": meta["code_revisions"],
             "elapsed_s": elapsed,
             "seed": run.cfg.seed,
-            "rng": "stateless: BatchOrder(seed) and noise_generator(seed, step, rank)",
+            "rng": "stateless: batch_order(seed, mix_power) and noise_generator(seed, step, "
+                   "rank)",
         }
         ckpt.save(
             out, step, run.model, run.ema, run.opt, run.stats, meta, state, run.cfg.keep_checkpoints
