@@ -140,7 +140,8 @@ def _to(batch: dict, device: torch.device) -> dict:
     return move(batch)
 
 
-def _check_resume(doc: dict, cfg: TrainConfig, data: list[dict], path: Path) -> None:
+def _check_resume(doc: dict, cfg: TrainConfig, data: list[dict], sources: list[dict],
+                  path: Path) -> None:
     old, new = doc.get("train_config", {}), stack_config.to_dict(cfg)
     # A key added since that run was saved trained at its default (they all start off).
     default = stack_config.to_dict(TrainConfig())
@@ -155,6 +156,16 @@ def _check_resume(doc: dict, cfg: TrainConfig, data: list[dict], path: Path) -> 
         raise UserError(
             f"{path} was trained on other episodes than --data holds now: resume with the same "
             "data, or start a new --out with --set init=<this run>/final to train on"
+        )
+    # the same episodes re-recorded (or edited) are other bytes; a moved folder is not
+    digests = [s["sha256"] for s in sources]
+    if "data_digests" in doc and doc["data_digests"] != digests:
+        d = next(i for i, (a, b) in enumerate(zip(doc["data_digests"], digests, strict=True))
+                 if a != b)
+        raise UserError(
+            f"{path} was trained on other files than --data {sources[d]['path']} holds now "
+            "(its content digest differs): resume with the same data, or start a new --out "
+            "with --set init=<this run>/final to train on"
         )
 
 
@@ -228,10 +239,11 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool, me
         else None
     )
     opt = make_optimizer(model, cfg)
+    sources = data_sources(data_roots, data)
     start, revisions = 0, []
     if have:
         doc, tensors = ckpt.read_state(have[-1])
-        _check_resume(doc, cfg, data.describe(train_ids), have[-1])
+        _check_resume(doc, cfg, data.describe(train_ids), sources, have[-1])
         ckpt.restore(doc, tensors, model, ema, opt, place.device)
         start, revisions = int(doc["step"]), list(doc.get("code_revisions", []))
         meta = {**meta, "elapsed_before_s": doc.get("elapsed_s", 0.0)}
@@ -248,7 +260,7 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool, me
         **meta,
         "data": data.describe(train_ids),
         "data_mix": mix,
-        "data_sources": data_sources(data_roots, data),
+        "data_sources": sources,
         "code_revisions": revisions,
         "train_config": stack_config.to_dict(cfg),
         "policy_config": pcfg.name,
@@ -459,6 +471,7 @@ def _checkpoint(run: Run, out: Path, step: int, elapsed: float) -> None:
         state = {
             "train_config": meta["train_config"],
             "data": meta["data"],
+            "data_digests": [s["sha256"] for s in meta["data_sources"]],
             "code_revisions": meta["code_revisions"],
             "elapsed_s": elapsed,
             "seed": run.cfg.seed,

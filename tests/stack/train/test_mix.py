@@ -77,3 +77,10 @@ def test_a_multitask_run_records_its_mix_sources_and_code(tmp_path):
     assert src[0]["files"] == 1 + 4 * 7  # dataset.json + 6 streams and meta.json per episode
     assert meta["code_revisions"] == [code_revision()]
     assert [d["prompt"] for d in meta["data"]] == ["fold the cloth", "pick the cucumber"]
+    # the same episodes with other bytes (re-recorded, edited) do not resume into the run
+    assert train_command(args([fold, pick], cfg, tmp_path / "out", "steps=3", resume=True)) == 0
+    assert policy.load(tmp_path / "out" / "final").meta["code_revisions"] == [code_revision()]
+    state = pick / "episodes" / "s000010" / "state.npy"
+    np.save(state, np.load(state) + 0.01)
+    with pytest.raises(UserError, match=f"other files than --data {pick.resolve()}"):
+        train_command(args([fold, pick], cfg, tmp_path / "out", "steps=4", resume=True))
