@@ -1,8 +1,9 @@
 """The training loop: batches in, AdamW steps, metrics and checkpoints out.
 
 Every random choice hangs off the config's seed and the step: which samples step s
-trains on (`BatchOrder`), and the generator that `CoreVLA.loss` draws modality dropout,
-noise and flow times from (seeded by seed, step and rank). So a run is deterministic
+trains on (`BatchOrder`, or per dataset `MixedOrder`, stack/train/mix.py), and the
+generator that `CoreVLA.loss` draws modality dropout, noise and flow times from (seeded
+by seed, step and rank). So a run is deterministic
 for a seed on CPU, and a resumed run continues exactly as the uninterrupted one would.
 """
 
@@ -247,8 +248,9 @@ def prepare(cfg: TrainConfig, data_roots: list[str], out: Path, resume: bool, me
         ckpt.restore(doc, tensors, model, ema, opt, place.device)
         start, revisions = int(doc["step"]), list(doc.get("code_revisions", []))
         meta = {**meta, "elapsed_before_s": doc.get("elapsed_s", 0.0)}
-    if not revisions or revisions[-1] != code_revision():  # each session's code, in order
-        revisions.append(code_revision())
+    code = code_revision()
+    if not revisions or revisions[-1] != code:  # each session's code, in order
+        revisions.append(code)
     if len(val_ids):
         meta = {**meta, "validation_data": data.describe(val_ids)}
     if pcfg.image_encoder != "scratch":  # where its starting weights came from
