@@ -376,3 +376,46 @@ def test_re_lay_drags_only_a_crease_end_left_short(world):
     released = next(seg for seg in left.segments if seg.g1 > seg.g0).p0  # opening
     past = float(np.dot(released[:2] - shoulder[:2], along))
     assert past == pytest.approx(expert.motion.re_lay_offset, abs=1e-3)
+
+
+def test_sleeve_redo_moves_only_a_sleeve_left_off(world):
+    """After the sleeves the expert reads the garment: a folded sleeve needs nothing (no
+    time either); a left sleeve whose tip lies 4 cm short over the body is pinched at its
+    tip and dragged onto its mirror image by the left arm alone; one fallen back flat is
+    folded again (a carry along an arc, up over the seam)."""
+    world.reset(4)
+    mesh, s = world.task.mesh, world.task.mesh.shape
+    flat = world.ground_truth()["cloth/flat_vertices"]
+    local = local_layout(mesh, flat[0, 2])
+    place = _placement(flat, mesh)
+    both = fold_sleeve(mesh, fold_sleeve(mesh, local, -1), 1)
+    expert = world.expert()
+    starts = expert.planner.pinch_poses(world.qpos14())
+    for arm in (0, 1):
+        assert expert._sleeve_redo(to_world(both, *place), starts, arm) is None
+
+    short = both.copy()
+    k = mesh.part == GarmentMesh.LEFT_SLEEVE
+    short[k, 0] -= 0.04  # back toward the left seam, still over the body
+    verts = to_world(short, *place)
+    assert expert._sleeve_redo(verts, starts, 1) is None  # the right sleeve is in place
+    left, right = expert._sleeve_redo(verts, starts, 0)
+    assert len(right.segments) == 1 and np.allclose(right.p, starts[1][0])  # still
+    r = s.body_rows - s.sleeve_rows / 2
+    tip = expert._vertex(verts, 0, r)
+    grasp = left.segments[1].p1
+    assert np.linalg.norm(grasp[:2] - tip[:2]) < 1e-6
+    released = next(seg for seg in left.segments if seg.g1 > seg.g0).p0
+    target = to_world(both, *place)[mesh.index(0, round(r))]
+    assert np.linalg.norm(released[:2] - (tip[:2] + 0.04 * _u_axis(flat, mesh))) < 2e-3
+    assert abs(np.dot(released[:2] - target[:2], _u_axis(flat, mesh))) < 2e-3
+
+    fallen = fold_sleeve(mesh, local, 1)  # the left sleeve still flat
+    left, _ = expert._sleeve_redo(to_world(fallen, *place), starts, 0)
+    assert any(seg.arc is not None for seg in left.segments)
+
+
+def _u_axis(flat, mesh):
+    s = mesh.shape
+    u = flat[mesh.index(s.cols, s.body_rows), :2] - flat[mesh.index(0, s.body_rows), :2]
+    return u / np.linalg.norm(u)

@@ -31,7 +31,11 @@ from .pinch_motion import ArmPath, PinchPlanner, down_rot
 if TYPE_CHECKING:
     from .base import WorldView
 
-PHASES = ("sleeves", "first_fold", "second_fold", "re_lay")
+# Each phase is planned from ground truth when the horizon reaches it; the redo and re-lay
+# phases only move where the garment needs it, and take no time otherwise. The re-lay runs
+# twice: a crease end whose re-lay slipped gets a second one.
+PHASES = ("sleeves", "left_sleeve_redo", "right_sleeve_redo", "first_fold", "second_fold",
+          "re_lay", "re_lay")
 Z0 = scene.TABLE_CENTER[2] + scene.TABLE_HALF[2]
 
 
@@ -85,8 +89,20 @@ class ClothesMotion:
     re_lay_pinch: float = 0.003  # pinch point above the crease's vertices (tips under them)
     re_lay_lift_s: float = 0.4
     drag_s: float = 1.5
+    # Sleeve redo (closed loop, from ground truth once the sleeves have settled): a sleeve
+    # whose tip edge lies more than `sleeve_redo_gap` (mean) from its mirror image about the
+    # seam is pinched at the middle of its tip edge where it lies and dragged there (still
+    # over the body), or folded again (fallen back past the seam). One arm at a time: the
+    # two folded tips lie 5 cm apart, closer than the executor lets the grippers come.
+    sleeve_redo_gap: float = 0.025
 
     def duration(self, phase: str) -> float:
+        if phase.endswith("_redo"):
+            return (self.approach_s + self.descend_s + self.settle_s + self.close_s
+                    + self.hold_s + max(2 * self.re_lay_lift_s + self.drag_s,
+                                        self.sleeve_carry_s)
+                    + self.lay_s + self.open_s + self.retreat_s + self.sleeve_backout_s
+                    + self.rest_s)
         if phase == "re_lay":
             return (self.approach_s + self.descend_s + self.settle_s + self.close_s
                     + self.hold_s + 2 * self.re_lay_lift_s + self.drag_s + self.lay_s
@@ -162,9 +178,8 @@ class ClothesExpert:
         verts = self.world.ground_truth()["cloth/vertices"]
         starts = self.planner.pinch_poses(q14)
         paths = getattr(self, f"_{phase}")(verts, starts)
-        n = round(self.motion.duration(phase) / self.sample_dt)
-        if paths is None:  # nothing to do: stay still
-            q = np.repeat(np.asarray(q14, dtype=np.float64)[None], n + 1, axis=0)
+        if paths is None:  # nothing to do: hold still for one sample, on to the next phase
+            q = np.repeat(np.asarray(q14, dtype=np.float64)[None], 2, axis=0)
         else:
             q = self.planner.follow(q14, paths, self.motion.duration(phase))
         self._plans.append(JointTrajectory(t0, self.sample_dt, q))
@@ -244,6 +259,66 @@ class ClothesExpert:
                                   m.crease_pinch_height, m.crease_release_offset,
                                   m.crease_release_height)
 
+    def _left_sleeve_redo(self, verts, starts) -> list[ArmPath] | None:
+        return self._sleeve_redo(verts, starts, 0)
+
+    def _right_sleeve_redo(self, verts, starts) -> list[ArmPath] | None:
+        return self._sleeve_redo(verts, starts, 1)
+
+    def _sleeve_redo(self, verts, starts, arm: int) -> list[ArmPath] | None:
+        """The arm's sleeve again, if its tip edge lies off its mirror image about the seam
+        (the rubric's target, from the flat layout); the other arm stays still."""
+        s, m = self.mesh.shape, self.motion
+        flat = self.world.ground_truth()["cloth/flat_vertices"]
+        tip_c = 0 if arm == 0 else s.cols
+        seam_c = s.sleeve_cols if arm == 0 else s.cols - s.sleeve_cols
+        rows = np.arange(s.body_rows - s.sleeve_rows, s.body_rows + 1)
+        tips = self.mesh.indices(np.full(len(rows), tip_c), rows)
+        seams = self.mesh.indices(np.full(len(rows), seam_c), rows)
+        target = 2 * flat[seams, :2] - flat[tips, :2]  # the row is normal to the seam
+        offset = target.mean(axis=0) - verts[tips, :2].mean(axis=0)
+        if np.linalg.norm(verts[tips, :2] - target, axis=1).mean() <= m.sleeve_redo_gap:
+            return None
+        r = s.body_rows - (s.sleeve_rows / 2)
+        tip = self._vertex(verts, tip_c, r)
+        flat_seam = self._vertex(flat, seam_c, r)
+        fold = _horizontal(flat_seam - self._vertex(flat, tip_c, r))
+        still = ArmPath(starts[1 - arm][0], starts[1 - arm][1], scene.GRIPPER_OPEN)
+        still.to(m.duration("left_sleeve_redo"))
+        if np.dot(tip[:2] - flat_seam[:2], fold[:2]) < 0:  # fallen back: fold it again
+            length = float(np.dot(flat_seam[:2] - tip[:2], fold[:2]))
+            path = self._fold_path(starts[arm], tip, fold, 2 * length, m.sleeve_release_offset,
+                                   m.sleeve_carry_s, 1.0, m.pinch_height, m.release_height,
+                                   retreat_out=m.sleeve_retreat_out, backout_s=m.sleeve_backout_s)
+        else:  # over the body, off its place: drag it there, as the re-lay drags a crease
+            g = tip + [0.0, 0.0, m.re_lay_pinch]
+            path = self._drag_path(starts[arm], g, np.array([*offset, 0.0]), down_rot(fold[:2]))
+            up = path.p
+            path.to(m.sleeve_backout_s, up - fold * m.sleeve_retreat_out).to(m.rest_s)
+        paths = [path, still]
+        return paths if arm == 0 else paths[::-1]
+
+    def _drag_path(self, start, g, move, rot) -> ArmPath:
+        """Pinch at `g`, lift a little, drag by `move` (xy), press down, let go, rise."""
+        m = self.motion
+        lifted = g + [0.0, 0.0, m.re_lay_lift]
+        laid = g + move  # pressed down: let go from the lift's height, a crease fell back
+        up = laid + [0.0, 0.0, m.retreat_height]  # 2 cm (seed 60000)
+        path = ArmPath(start[0], start[1], scene.GRIPPER_OPEN)
+        return (
+            path.to(m.approach_s, g + [0.0, 0.0, m.hover], scene.GRIPPER_OPEN, rot=rot)
+            .to(m.descend_s, g)
+            .to(m.settle_s)
+            .to(m.close_s, grip=scene.GRIPPER_CLOSED)
+            .to(m.hold_s)
+            .to(m.re_lay_lift_s, lifted)
+            .to(m.drag_s, lifted + move)
+            .to(m.re_lay_lift_s, laid)
+            .to(m.lay_s)
+            .to(m.open_s, grip=scene.GRIPPER_OPEN)
+            .to(m.retreat_s, up)
+        )
+
     def _re_lay(self, verts, starts) -> list[ArmPath] | None:
         """Each arm whose crease end lies short of the shoulders drags it there (a pinch
         where the crease lies, a short lift, a straight drag along the fold, lay, open)."""
@@ -255,31 +330,14 @@ class ClothesExpert:
             shoulder = self._vertex(verts, c, s.body_rows)
             fold = _horizontal(shoulder - self._vertex(verts, c, s.body_rows // 4 * 3))
             gap = float(np.dot(shoulder[:2] - crease[:2], fold[:2]))
-            path = ArmPath(start[0], start[1], scene.GRIPPER_OPEN)
             if gap <= m.re_lay_gap:
-                paths.append(path.to(m.duration("re_lay")))
+                paths.append(ArmPath(start[0], start[1], scene.GRIPPER_OPEN)
+                             .to(m.duration("re_lay")))
                 continue
             any_short = True
             g = crease + [0.0, 0.0, m.re_lay_pinch]
-            lifted = g + [0.0, 0.0, m.re_lay_lift]
-            dragged = lifted + fold * (gap + m.re_lay_offset)
-            laid = g + fold * (gap + m.re_lay_offset)  # pressed down: let go from the lift,
-            up = laid + [0.0, 0.0, m.retreat_height]  # it fell back 2 cm (seed 60000)
-            (
-                path.to(m.approach_s, g + [0.0, 0.0, m.hover], scene.GRIPPER_OPEN,
-                        rot=down_rot(sign * fold[:2]))
-                .to(m.descend_s, g)
-                .to(m.settle_s)
-                .to(m.close_s, grip=scene.GRIPPER_CLOSED)
-                .to(m.hold_s)
-                .to(m.re_lay_lift_s, lifted)
-                .to(m.drag_s, dragged)
-                .to(m.re_lay_lift_s, laid)
-                .to(m.lay_s)
-                .to(m.open_s, grip=scene.GRIPPER_OPEN)
-                .to(m.retreat_s, up)
-                .to(m.rest_s)
-            )
+            path = self._drag_path(start, g, fold * (gap + m.re_lay_offset),
+                                   down_rot(sign * fold[:2])).to(m.rest_s)
             paths.append(path)
         return paths if any_short else None
 
