@@ -379,10 +379,10 @@ def test_re_lay_drags_only_a_crease_end_left_short(world):
 
 
 def test_sleeve_redo_moves_only_a_sleeve_left_off(world):
-    """After the sleeves the expert reads the garment: a folded sleeve needs nothing (no
-    time either); a left sleeve whose tip lies 4 cm short over the body is pinched at its
-    tip and dragged onto its mirror image by the left arm alone; one fallen back flat is
-    folded again (a carry along an arc, up over the seam)."""
+    """After the sleeves the expert reads the garment: a folded or latched sleeve needs
+    nothing (no time either); a left sleeve whose tip lies 4 cm short over the body is
+    pinched at its tip and dragged onto its mirror image by the left arm alone; one fallen
+    back flat is folded again (a carry along an arc, up over the seam)."""
     world.reset(4)
     mesh, s = world.task.mesh, world.task.mesh.shape
     flat = world.ground_truth()["cloth/flat_vertices"]
@@ -410,6 +410,9 @@ def test_sleeve_redo_moves_only_a_sleeve_left_off(world):
     assert np.linalg.norm(released[:2] - (tip[:2] + 0.04 * _u_axis(flat, mesh))) < 2e-3
     assert abs(np.dot(released[:2] - target[:2], _u_axis(flat, mesh))) < 2e-3
 
+    world.task.scorer.done["left_sleeve"] = True  # latched: scored whatever happens now
+    assert expert._sleeve_redo(verts, starts, 0) is None
+    world.reset(4)
     fallen = fold_sleeve(mesh, local, 1)  # the left sleeve still flat
     left, _ = expert._sleeve_redo(to_world(fallen, *place), starts, 0)
     assert any(seg.arc is not None for seg in left.segments)
