@@ -8,9 +8,10 @@ braced alike and the default 8 x 8 cells are mirror-symmetric: the grid's own sp
 every diagonal one way, which leaves two corners held by two edges, and those sag when
 carried. Every vertex is a body with three slide joints; edges are held at their rest
 length by equality constraints (a cloth does not stretch), bending is optional
-(`FoldParams.bending`, Young's modulus of a thin shell). The cloth collides with itself
-(`selfcollide auto`): without it a folded half sinks through the bottom layer (DESIGN.md
-section 13). It is grasped by friction only.
+(`FoldParams.bending`, Young's modulus of a thin shell). It touches the table through one
+sphere per vertex rather than its triangles (`cloth_contact.py`: a quarter of the
+contacts). The cloth collides with itself (`selfcollide auto`): without it a folded half
+sinks through the bottom layer (DESIGN.md section 13). It is grasped by friction only.
 
 Frame: the near edge is the one toward the head camera (low y); the fold carries the near
 edge onto the far edge (+y), both arms taking one near corner each.
@@ -35,6 +36,7 @@ import numpy as np
 from .. import scene
 from . import register
 from .base import TaskScore
+from .cloth_contact import TABLE_CONTACT_MODES, touch_table_by_vertex
 from .cloth_texture import ClothTexture
 from .flex_cloth import ClothTask, FlexCloth
 from .fold_scorer import FoldRubric, FoldScorer
@@ -61,6 +63,10 @@ class FoldParams:
     bending_thickness: float = 0.001  # shell thickness for the bending model, metres
     radius: float = 0.004  # vertex/element collision radius (half the cloth thickness), m
     edge_damping: float = 0.01
+    # How the cloth touches the table: "vertex", one contact per vertex (cloth_contact.py:
+    # the same resting and sliding, ~1.3x cheaper physics), or "element", one at each corner
+    # of every triangle (the flex's own, before; the shipped checkpoint's demos used it).
+    table_contact: str = "vertex"
     center: tuple[float, float] = (0.0, 0.50)  # on the table, between the two arm bases
     jitter_xy: float = 0.02  # uniform +- offset of the centre, metres
     jitter_yaw: float = math.radians(8.0)  # uniform +- turn about z, radians
@@ -83,6 +89,11 @@ class FoldParams:
             ),
             (0.001 <= self.radius <= 0.008, f"radius {self.radius!r}: give 0.001 to 0.008 m"),
             (self.edge_damping >= 0.0, f"edge_damping {self.edge_damping!r}: give >= 0"),
+            (
+                self.table_contact in TABLE_CONTACT_MODES,
+                f"table_contact {self.table_contact!r}: give "
+                + " or ".join(TABLE_CONTACT_MODES),
+            ),
             (0.0 <= self.jitter_xy <= 0.05, f"jitter_xy {self.jitter_xy!r}: give 0 to 0.05 m"),
             (0.0 <= self.jitter_yaw <= 0.5, f"jitter_yaw {self.jitter_yaw!r}: give 0 to 0.5 rad"),
             (
@@ -138,6 +149,8 @@ class FoldTask(ClothTask):
             flex.young = p.bending
             flex.poisson = 0.3
             flex.thickness = p.bending_thickness
+        if p.table_contact == "vertex":
+            touch_table_by_vertex(spec, flex)
 
     def bind(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         self.cloth = FlexCloth(model, "cloth")
