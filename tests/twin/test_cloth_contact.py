@@ -83,3 +83,8 @@ def test_a_finger_pressed_into_the_cloth_touches_its_elements():
     w.task.place(d, v)
     mujoco.mj_forward(m, d)
     assert w.task.held(d)
+
+
+def test_an_unknown_table_contact_is_one_clear_line():
+    with pytest.raises(ValueError, match=r"table_contact 'corner': give vertex or element"):
+        FoldParams(table_contact="corner")
