@@ -79,6 +79,15 @@ class StreamMonitor:
             self._moved = max(self._moved, float(np.max(np.abs(q - self._q_ref))))
         return worst(self._staleness(t), self._dropouts(), self._frozen(), self._frame)
 
+    def would_check(self, stamp: float, after: float | None = None) -> bool:
+        """Whether a frame stamped `stamp` would have its content checked at the `check_hz`
+        rate (a twin on the wall clock draws such frames ahead); `after`: the stamp of a
+        frame that arrives before it (checked first if due)."""
+        if after is not None and self.would_check(after):
+            return stamp > after and self._check_due(stamp, checked=after)
+        return (not stamp < self._newest and stamp != self._checked
+                and math.isfinite(stamp) and self._check_due(stamp))
+
     def _on_checked_frame(self, frame: Frame, stamp: float, q: np.ndarray | None) -> None:
         prev_stamp, self._checked = self._checked, stamp
         self._frame, thumb = self._grade_frame(frame() if callable(frame) else frame)
@@ -97,12 +106,13 @@ class StreamMonitor:
         self._thumb = thumb
         self._q_prev = None if q is None else np.array(q, dtype=np.float64)
 
-    def _check_due(self, stamp: float) -> bool:
+    def _check_due(self, stamp: float, checked: float | None = None) -> bool:
         hz = self.cfg.check_hz
-        if hz is None or math.isnan(self._checked):
+        checked = self._checked if checked is None else checked
+        if hz is None or math.isnan(checked):
             return True
         # Half a camera period of slack: a 30 Hz camera checked at 10 Hz, every 3rd frame.
-        return stamp - self._checked >= 1.0 / hz - 0.5 * self.cfg.period_s
+        return stamp - checked >= 1.0 / hz - 0.5 * self.cfg.period_s
 
     def _staleness(self, t: float) -> HealthState:
         if math.isnan(self._newest):

@@ -14,7 +14,7 @@ this step already holds the robot at this step.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -79,6 +79,11 @@ class SafetyLayer:
         events += decision.events
         self.history += events
         return StepSafety(self.zmod.z, list(self.zmod.usable), decision, dict(s), events)
+
+    def cameras_due(self, stamp: float, coming: Mapping[str, float]) -> set[str]:
+        """The cameras whose frame stamped `stamp` the monitors would check (`coming`:
+        {cam: stamp} of frames that arrive before it)."""
+        return self.monitors.cameras_due(stamp, coming)
 
     def check_chunk(self, t: float, actions: np.ndarray) -> ChunkCheck:
         c = self.supervisor.check_chunk(t, actions)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -95,6 +95,13 @@ class HealthMonitor:
         streams["joints"] = self._joints.update(obs.stamp, obs.qpos, getattr(obs, "qvel", None))
         streams["link"] = self._link.update(t, obs.stamp, link)
         return HealthReport(streams, self._transitions(t, streams))
+
+    def cameras_due(self, stamp: float, coming: Mapping[str, float]) -> set[str]:
+        """The cameras whose frame stamped `stamp` some monitor would check at its
+        `check_hz` rate (checks forced at a request are the policy's reads); `coming`:
+        {cam: stamp} of a frame of that camera that arrives before it."""
+        mons = [*self._rgb.items(), *self._depth.items()]
+        return {c for c, mon in mons if mon.would_check(stamp, coming.get(c))}
 
     def _feed(self, mon: StreamMonitor, t: float, frame: Any, stamp: Any,
               q: np.ndarray | None, cam: str, check_now: bool) -> HealthState:

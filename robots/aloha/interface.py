@@ -7,7 +7,7 @@ own mapping from that normalized value to its hardware unit.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -26,8 +26,9 @@ class CameraFrame:
 
     A backend may hand a frame's pixels as a `Pixels` callable (the twin draws only what
     is used): `rgb`/`depth` make them on first access and keep them; `arrived(stream)`
-    says whether a frame came without making it; `source(stream)` gives either form, for
-    a reader that decides itself whether it needs the pixels (the monitors)."""
+    says whether a frame came without making it, `made(stream)` whether its pixels exist
+    already; `source(stream)` gives either form, for a reader that decides itself whether
+    it needs the pixels (the monitors)."""
 
     __slots__ = ("_rgb", "rgb_stamp", "_depth", "depth_stamp")
 
@@ -63,6 +64,12 @@ class CameraFrame:
 
     def arrived(self, stream: str) -> bool:
         return self.source(stream) is not None
+
+    def made(self, stream: str) -> bool:
+        """Whether the frame's pixels exist already (reading it costs nothing); False for
+        a frame still to be drawn, and for none."""
+        f = self.source(stream)
+        return f is not None and not callable(f)
 
     def source(self, stream: str) -> FrameSource:
         if stream not in ("rgb", "depth"):
@@ -160,6 +167,18 @@ class TwinRobot(Protocol):
 
     def add_fault(self, injector: Any) -> None:
         """A camera fault injector (stack/faults/camera.py) for every frame read from now on."""
+
+    def plan_frames(self, due: Callable[[float, Mapping[str, float]], Collection[str]] | None
+                    ) -> bool:
+        """With the cameras on their own thread (the wall clock): `due(stamp, coming)`
+        names the cameras the loop will read at a capture stamped `stamp` (`coming`:
+        {cam: stamp} of captures on their way with that camera drawn), the ones drawn
+        beside it; None: every camera. True when there is that thread; without it nothing changes
+        (reads draw)."""
+
+    def camera_stats(self) -> dict[str, int]:
+        """The camera thread's counts (captures, planned, drawn beside, dropped, drawn by a
+        reader) since the episode began; {} without the thread."""
 
 
 class Robot(Protocol):

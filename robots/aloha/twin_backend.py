@@ -198,13 +198,14 @@ class TwinBackend:
                       seed: int = 0):
         """The twin's cameras drawn on a thread of their own from copies of the state
         (twin.render_thread.RenderThread, not started; `capture(stamp, cameras)` on the
-        thread that steps), depth noised with this config's `twin.depth_noise`: for a
-        consumer on the wall clock (the emulated robot's cameras)."""
+        thread that steps), depth noised with this config's `twin.depth_noise`, one
+        generator per (seed, camera, capture): for a consumer on the wall clock (the
+        emulated robot's cameras). `deliver(camera, rgb, depth, stamp)` once per camera."""
         import twin
         from twin.depth_noise import DepthNoise
         from twin.render_thread import RenderThread
 
-        w = self._require_world()
+        self._require_world()
         noise_cfg = self.twin_cfg.depth_noise
         try:
             noise = DepthNoise(model=noise_cfg.model, **noise_cfg.params)
@@ -212,13 +213,34 @@ class TwinBackend:
                                        rgb=True, depth=depth)
         except (TypeError, ValueError) as e:
             raise RobotError(f"aloha_twin: cameras: {e}") from None
-        return RenderThread(w.model, w.data, config, deliver, noise=noise, seed=seed)
+
+        def finish(cam, tick, rgb, d):
+            if d is not None:
+                rng = np.random.default_rng([seed, config.cameras.index(cam), tick])
+                d = noise.apply(d, rng, rgb)
+            return rgb, d
+
+        def publish(frames, stamp, tick):
+            for cam, (rgb, d) in frames.items():
+                deliver(cam, rgb, d, stamp)
+
+        return RenderThread(self.world.model, self.world.data, config, publish, finish=finish)
 
     def add_fault(self, fault: Any) -> None:
         """A camera fault at the sensor boundary (any object with the twin's fault `.apply`)."""
         self._faults.append(fault)
         if self.sensors is not None:
             self.sensors.add_fault(fault)
+
+    def plan_frames(self, due) -> bool:
+        """Which cameras the camera thread draws at a capture (twin.sensors `plan`); True
+        when the cameras have that thread (robot.twin.camera.own_thread)."""
+        self._require_world()
+        self.sensors.plan(due)
+        return self.twin_cfg.camera.own_thread
+
+    def camera_stats(self) -> dict[str, int]:
+        return self.sensors.stats() if self.sensors is not None else {}
 
     def score(self):
         return self._require_world().score()

@@ -12,6 +12,7 @@ make a frame's pixels (twin/sensors.py), and the writer thread must get plain ar
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -56,15 +57,32 @@ class FramePicker:
                     out[(cam, stream)] = (image, stamp)
         return out
 
+    def cameras_due(self, stamp: float, cameras: Sequence[str],
+                    coming: Mapping[str, float]) -> set[str]:
+        """Which of `cameras` would have their frame stamped `stamp` kept (pure: the twin
+        on the wall clock asks before the frame arrives, to draw it ahead); `coming`:
+        {cam: stamp} of a frame of that camera that arrives before it."""
+        keep = self.cfg.image_cameras
+        return {c for c in cameras if (keep is None or c in keep) and any(
+            self._would_keep(self._kept.get((c, s), math.nan), stamp, coming.get(c))
+            for s in ("rgb", "depth"))}
+
+    def _would_keep(self, last: float, stamp: float, after: float | None) -> bool:
+        if after is not None and self._would_keep(last, after, None):
+            return self._spaced(after, stamp)  # that one is kept first
+        return math.isnan(last) or self._spaced(last, stamp)
+
+    def _spaced(self, last: float, stamp: float) -> bool:
+        hz = self.cfg.image_hz
+        return stamp > last and (hz is None or stamp - last >= 1.0 / hz - self.slack)
+
     def _due(self, cam: str, stream: str, arrived: bool, stamp: float) -> bool:
         key = (cam, stream)
         last = self._kept.get(key, math.nan)
         if not arrived:
             self._kept[key] = math.nan
             return not math.isnan(last)
-        if not math.isnan(last):
-            hz = self.cfg.image_hz
-            if stamp <= last or (hz is not None and stamp - last < 1.0 / hz - self.slack):
-                return False
+        if not math.isnan(last) and not self._spaced(last, stamp):
+            return False
         self._kept[key] = stamp
         return True

@@ -6,7 +6,7 @@ the writer thread. DESIGN.md section 6 is the recording contract (entities.py).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -36,8 +36,10 @@ class Recorder(StepSubscriber):
         self.writer = RecordingWriter(self.path, settings, on_problem)
         self.images = images or RecordingConfig()
         self.picker = FramePicker(self.images, camera_period_s)
+        self._cameras: tuple[str, ...] = ()
 
     def start(self, meta: dict[str, Any]) -> None:
+        self._cameras = tuple(meta.get("cameras") or blueprint.DEFAULT_CAMERAS)
         layout = blueprint.build(
             meta.get("cameras") or blueprint.DEFAULT_CAMERAS, meta.get("joint_names"),
             kept=self.images.image_cameras,
@@ -51,6 +53,10 @@ class Recorder(StepSubscriber):
     def on_step(self, rec: StepRecord) -> None:
         # Here, on the loop's thread: the twin can make a frame's pixels only in its step.
         self.writer.submit(rec, self.picker.pick(rec.obs))
+
+    def cameras_due(self, stamp: float, coming: Mapping[str, float]) -> set[str]:
+        """The cameras whose frame stamped `stamp` would be kept (a FrameReader)."""
+        return self.picker.cameras_due(stamp, self._cameras, coming)
 
     def finish(self, summary: dict[str, Any]) -> None:
         self.writer.close(summary)

@@ -36,6 +36,10 @@ from stack.runtime.step import ChunkEvent
 if TYPE_CHECKING:  # the face's type only: importing policy/ loads torch
     from policy.face import PolicyFace
 
+# Longest a request waits for the twin's camera thread to draw its frames (0.5 s at
+# 50 Hz); past it the loop's thread draws them (a plan that missed, a stalled thread).
+MAX_FRAME_WAIT_STEPS = 25
+
 # A policy that does not answer (server gone, deadline passed) is not a crash: the
 # channel drops the request and the watchdog decides.
 NOT_ANSWERED = (PolicyUnavailable, TimeoutError, ConnectionError)
@@ -228,6 +232,8 @@ class PolicyChannel:
         self.pending_since: float | None = None  # robot time of the request in flight
         self._step = 0
         self._down = False  # no answer since the last failure: that outage was reported
+        self.await_drawn = False  # ask only with the frames drawn (see _frames_drawn)
+        self._waiting_since: int | None = None
         self.inference: Inference = (
             ThreadedInference(policy, control_dt, step_clock=lambda: self._step)
             if realtime
@@ -247,12 +253,22 @@ class PolicyChannel:
             x.events += self._answered(chunk, t, x)
         return x
 
-    def may_ask(self, step: int) -> bool:
+    def may_ask(self, step: int, obs: Observation | None = None) -> bool:
         """Whether `ask` may send this step's frames (asked before safety has looked at
         them, so that every frame a policy is given has had its content checked)."""
         if self.inference.in_flight:
             return False
-        return self.executor.holding or self.executor.wants_chunk(step)  # holding: a probe
+        if not (self.executor.holding or self.executor.wants_chunk(step)):  # holding: a probe
+            return False
+        return self._frames_drawn(step, obs)
+
+    def wants_within(self, step: int, steps: int) -> bool:
+        """Whether the executor will want a chunk at `step` or in the `steps` after it, as
+        its schedule says now (no request in flight, no hold): a request's frames are due."""
+        ex = self.executor
+        if self.inference.in_flight or ex.holding:
+            return False
+        return any(ex.wants_chunk(step + k) for k in range(steps + 1))
 
     def ask(self, x: Exchange, step: int, t: float, obs: Observation, z_mod: int,
             verdict: SafetyVerdict) -> list[Event]:
@@ -260,7 +276,8 @@ class PolicyChannel:
         policy) and none is in flight; fills in `x` and returns the events it caused."""
         events: list[Event] = []
         wanted = verdict.probe_policy or (not verdict.hold and self.executor.wants_chunk(step))
-        if wanted and not self.inference.in_flight and not verdict.abort and not x.failure:
+        if (wanted and not self.inference.in_flight and not verdict.abort and not x.failure
+                and self._frames_drawn(step, obs)):
             events += self._send(x, step, t, obs, z_mod, verdict.depth_cams if z_mod else [])
         if x.failure and not self._down:  # once per outage, not every step of it
             events.append(Event(t, POLICY_UNAVAILABLE, x.failure))
@@ -269,6 +286,24 @@ class PolicyChannel:
 
     def close(self) -> None:
         self.inference.close()
+
+    def _frames_drawn(self, step: int, obs: Observation | None) -> bool:
+        """`await_drawn` (the twin draws its cameras beside the loop, on the frame plan):
+        whether the policy's newest frames are drawn; a request waits for them (the plan
+        draws the first capture once a request is wanted), at most MAX_FRAME_WAIT_STEPS,
+        rather than draw on the loop's thread. Otherwise always."""
+        if not self.await_drawn or obs is None:
+            return True
+        cams = tuple(self.policy.cameras) or tuple(obs.cams)
+        if all(obs.cams[c].made("rgb") for c in cams if c in obs.cams):
+            self._waiting_since = None
+            return True
+        if self._waiting_since is None:
+            self._waiting_since = step
+        if step - self._waiting_since < MAX_FRAME_WAIT_STEPS:
+            return False
+        self._waiting_since = step  # waited long enough: this once, the loop draws them
+        return True
 
     def _send(self, x: Exchange, step: int, t: float, obs: Observation, z_mod: int,
               depth_cams: list[str]) -> list[Event]:

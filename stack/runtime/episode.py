@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 from robots.aloha.interface import Robot, Score, TwinRobot
 from stack.executor import ExecStep, Executor
 from stack.runtime.channel import Exchange, PolicyChannel
+from stack.runtime.frame_plan import FramePlan
 from stack.runtime.loop_safety import LoopSafety, SafetyVerdict
 from stack.runtime.pacing import LoopClock
 from stack.runtime.step import StepRecord, StepSubscriber
@@ -59,6 +60,10 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
                             realtime=parts.realtime, beside=parts.infer_beside)
     ending = Ending(parts.settle_steps, parts.max_missed)
     clock = LoopClock(parts.control_dt, twin, parts.realtime)
+    if parts.realtime and twin is not None:  # draw beside the loop only what it will read
+        cams = tuple(parts.policy.cameras) or tuple(robot.description.cameras)
+        plan = FramePlan(channel, parts.control_dt, cams, [safety, *subs])
+        channel.await_drawn = twin.plan_frames(plan)
     wall0 = time.monotonic()
     ex.reset(robot.read().qpos)
     try:
@@ -68,7 +73,7 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
             t = robot.now()
             x = channel.receive(step, t)                                         # a chunk
             verdict = safety.observe(t, obs, robot.link(), channel.pending_since, ex,  # health
-                                     check_frames=channel.may_ask(step))
+                                     check_frames=channel.may_ask(step, obs))
             z_mod = verdict.z_mod if parts.depth_enabled else 0                  # z_mod
             asked = channel.ask(x, step, t, obs, z_mod, verdict)                 # a request
             out = ex.step(step, obs.qpos)                   # blend -> limits -> ruckig -> guard
@@ -83,10 +88,13 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
             clock.end()                                       # step the twin, keep the period
     finally:
         channel.close()
+        if parts.realtime and twin is not None:
+            twin.plan_frames(None)
     summary = summarize(parts.meta, seed, log, audit, score=ending.score,
                         end_reason=ending.reason, executor=ex, control_dt=parts.control_dt,
                         wall_s=time.monotonic() - wall0, loop=clock.summary(),
-                        variation=twin.variation() if twin else {})
+                        variation=twin.variation() if twin else {},
+                        cameras=twin.camera_stats() if twin else {})
     for s in subs:
         s.finish(summary)
     return summary

@@ -11,6 +11,7 @@ hold/resume events are the ones recorded, not the executor's echo of them.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -82,6 +83,10 @@ class LoopSafety:
             events=list(s.events), hold=d.hold and not d.resumed,
             probe_policy=d.probe_policy, resumed=d.resumed, abort=d.abort_reason,
         )  # fmt: skip
+
+    def cameras_due(self, stamp: float, coming: Mapping[str, float]) -> set[str]:
+        """The cameras whose frame stamped `stamp` the monitors would check (a FrameReader)."""
+        return self.layer.cameras_due(stamp, coming)
 
     def accept_chunk(self, chunk: ChunkEvent, t: float) -> tuple[bool, list[Event]]:
         """Check a chunk before the executor may run it (NaN/Inf: rejected, hold)."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -56,3 +57,9 @@ class StepSubscriber:
 
     def finish(self, summary: dict[str, Any]) -> None:
         pass
+
+    def cameras_due(self, stamp: float, coming: Mapping[str, float]) -> set[str]:
+        """The cameras whose frame stamped `stamp` `on_step` would read the pixels of
+        (`coming`: {cam: stamp} of frames that arrive before it): a twin on the wall
+        clock draws those ahead (stack/runtime/frame_plan.py)."""
+        return set()

@@ -88,6 +88,7 @@ class EventLog(StepSubscriber):
         self.holds: list[dict[str, Any]] = []  # {start, end (None: to the end), end_speed}
         self.depth_requests_while_off = 0  # requests with z_mod = 1 or depth while it was 0
         self.modality_routing_without_depth = 0  # tokens sent to modality experts, z_mod = 0
+        self.request_frame_age_s: list[float] = []  # the oldest frame of each request sent
         self._request_z: dict[int, int] = {}
         self._last_z: int | None = None
         self._prev_q: np.ndarray | None = None
@@ -107,6 +108,10 @@ class EventLog(StepSubscriber):
     def _requests(self, rec: StepRecord) -> None:
         if rec.request_z_mod is not None:
             self._request_z[rec.step] = rec.request_z_mod
+            stamps = [rec.obs.cams[c].rgb_stamp for c in (rec.policy_input or {}).get("images", {})
+                      if c in rec.obs.cams]
+            if stamps:
+                self.request_frame_age_s.append(rec.t - min(stamps))
             sent_depth = bool((rec.policy_input or {}).get("depth"))
             if rec.z_mod == 0 and (rec.request_z_mod == 1 or sent_depth):
                 self.depth_requests_while_off += 1
@@ -129,6 +134,15 @@ class EventLog(StepSubscriber):
         elif open_hold is not None:
             open_hold["end"] = round(rec.t, 4)
 
+    def frame_age(self) -> dict[str, float | int]:
+        """How old the frames were that the policy was sent (the oldest camera's, robot
+        clock): at each request, age = request time - capture stamp."""
+        ages = 1000.0 * np.asarray(self.request_frame_age_s or [np.nan])
+        def pct(q: float) -> float:
+            return round(float(np.percentile(ages, q)), 1) if self.request_frame_age_s else None
+        return {"requests": len(self.request_frame_age_s), "ms_p50": pct(50), "ms_p99": pct(99),
+                "ms_max": pct(100)}
+
     @property
     def depth_available_fraction(self) -> float:
         return self.z_mod_on_steps / self.steps if self.steps else 0.0
@@ -137,7 +151,8 @@ class EventLog(StepSubscriber):
 def summarize(meta: dict[str, Any], seed: int, log: EventLog, audit: CommandAudit, *,
               score: Score | None, end_reason: str, executor: Executor, control_dt: float,
               wall_s: float, loop: dict[str, Any] | None = None,
-              variation: dict[str, float | str] | None = None) -> dict[str, Any]:
+              variation: dict[str, float | str] | None = None,
+              cameras: dict[str, int] | None = None) -> dict[str, Any]:
     """summary.json of one episode: `score` is the last step's (None off the twin)."""
     return {
         "robot": meta.get("robot"),
@@ -169,6 +184,8 @@ def summarize(meta: dict[str, Any], seed: int, log: EventLog, audit: CommandAudi
         "recording": meta.get("recording"),
         "executor": {**executor.stats.summary(), "replan": executor.schedule.replan},
         "loop": loop or {"clock": "sim"},  # wall clock: missed deadlines, start jitter
+        "frame_age": log.frame_age(),  # of the frames each request sent the policy
+        "camera_thread": dict(cameras or {}),  # the twin's, on the wall clock; {} else
         "process": process.sample(),  # at the episode's end: does a long run grow?
     }
 

@@ -53,31 +53,72 @@ def test_the_cameras_asked_for_have_a_full_renders_pixels(pick_world):
         np.testing.assert_array_equal(depth, full[cam][1])
 
 
-def test_a_render_thread_draws_a_copy_of_the_state_with_noised_depth(pick_world):
+def test_a_render_thread_draws_a_copy_of_the_state_through_its_finish_hook(pick_world):
     """Frames drawn on their own thread (own GL context) from the state as it was at
-    capture: stepping on after the capture does not change them; depth is noised."""
+    capture: stepping on after the capture does not change them; each camera passes the
+    consumer's finish hook (here its depth noise) with the capture's tick."""
     import threading
 
     from twin.depth_noise import DepthNoise
     from twin.render_thread import RenderThread
 
-    got, done = {}, threading.Event()
+    got, done, noise = {}, threading.Event(), DepthNoise(model="camera")
 
-    def deliver(cam, rgb, depth, stamp):
-        got[cam] = (rgb, depth, stamp)
+    def finish(cam, tick, rgb, depth):
+        return rgb, noise.apply(depth, np.random.default_rng([3, tick]), rgb)
+
+    def deliver(frames, stamp, tick):
+        got.update(frames=frames, stamp=stamp, tick=tick)
         done.set()
 
     cfg = twin.RenderConfig(width=64, height=64, cameras=twin.CAMERAS, depth=True)
-    worker = RenderThread(pick_world.model, pick_world.data, cfg, deliver,
-                          noise=DepthNoise(model="camera"), seed=3).start()
+    worker = RenderThread(pick_world.model, pick_world.data, cfg, deliver, finish=finish).start()
     try:
         clean = twin.CameraRenderer(pick_world.model, cfg).render(pick_world.data, ("cam_high",))
-        worker.capture(1.5, ("cam_high", "cam_low"))  # cam_low: not rendered
+        assert not worker.capture(1.5, ("cam_low",))  # not rendered here: nothing taken
+        assert worker.capture(1.5, ("cam_high", "cam_low"), tick=45)
         pick_world.advance(0.2)  # the physics goes on; the frame shows the captured state
         assert done.wait(30.0), worker.error
     finally:
         worker.stop()
-    rgb, depth, stamp = got["cam_high"]
-    assert list(got) == ["cam_high"] and stamp == 1.5
+    rgb, depth = got["frames"]["cam_high"]
+    assert list(got["frames"]) == ["cam_high"] and (got["stamp"], got["tick"]) == (1.5, 45)
     np.testing.assert_array_equal(rgb, clean["cam_high"][0])
-    assert depth.shape == (64, 64) and not np.array_equal(depth, clean["cam_high"][1])
+    want = noise.apply(clean["cam_high"][1], np.random.default_rng([3, 45]), rgb)
+    np.testing.assert_array_equal(depth, want)
+
+
+def test_a_busy_render_thread_draws_the_newest_capture(pick_world):
+    """Newest wins: captures taken while one is waiting replace it (skipped, and its
+    consumer told which), so the thread never queues frames behind a slow draw; the
+    newest draws the cameras of those it replaced too (no camera asked for is lost)."""
+    import threading
+
+    from twin.render_thread import RenderThread
+
+    gate, drawn, skipped = threading.Event(), [], []
+
+    def finish(cam, tick, rgb, depth):
+        gate.wait(30.0)  # hold the first drawing until every capture is in
+        return rgb, depth
+
+    cams = ("cam_high", "cam_left_wrist")
+    cfg = twin.RenderConfig(width=32, height=32, cameras=cams, depth=False)
+    worker = RenderThread(pick_world.model, pick_world.data, cfg,
+                          lambda frames, stamp, tick: drawn.append((tick, tuple(frames))),
+                          finish=finish, skipped=skipped.append).start()
+    try:
+        worker.capture(0.0, ("cam_high",), tick=0)
+        for _ in range(600):  # until the thread has taken the first job
+            if worker.busy:
+                break
+            threading.Event().wait(0.05)
+        worker.capture(1 / 30, ("cam_high",), tick=1)
+        worker.capture(2 / 30, ("cam_left_wrist",), tick=2)
+        worker.capture(3 / 30, ("cam_left_wrist",), tick=3)
+        gate.set()
+        assert worker.idle(30.0), worker.error
+    finally:
+        worker.stop()
+    assert drawn == [(0, ("cam_high",)), (3, cams)]
+    assert skipped == [1, 2] and worker.skipped == 2

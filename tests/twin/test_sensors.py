@@ -158,3 +158,51 @@ def test_cameras_on_their_own_thread_deliver_the_pixels_of_each_capture(world):
     for cam in drawn:
         assert np.array_equal(drawn[cam][0], first[cam][0])
         assert np.array_equal(drawn[cam][2], first[cam][2])
+
+
+def test_a_plan_draws_beside_the_reader_only_the_cameras_it_names(world):
+    """own_thread with a plan: every tick is still a capture with its stamp; the planned
+    cameras are drawn on the thread (arrays, ready), the others only when a reader asks
+    (Pixels, counted); a planned capture is the newest for at least one read, and its
+    pixels and noise are those the caller's thread draws for the same capture."""
+    noise = DepthNoise(model="camera")
+    world.reset(1)
+    beside = CameraSensors(world, noise=noise, seed=4, own_thread=True)
+    asked = []
+
+    def due(stamp, coming):
+        asked.append((stamp, dict(coming)))
+        return {"cam_high"} if len(asked) % 3 == 1 else set()
+
+    beside.plan(due)
+    reads = []
+    try:
+        for _ in range(12):
+            r = beside.read(lazy=True)
+            reads.append((world.time, r))
+            if isinstance(r["cam_high"][0], np.ndarray):  # drawn beside: keep it
+                kept = r
+            world.advance(0.02)
+            assert beside.settle(30.0)  # let the thread finish (a slow wall clock)
+        wrist = reads[-1][1]["cam_left_wrist"][0]
+        assert callable(wrist)  # not planned: drawn by the reader, on first use
+        wrist_pixels = wrist()
+        stats = beside.stats()
+    finally:
+        beside.close()
+    stamps = [r["cam_high"][1] for _, r in reads]
+    assert stamps == sorted(stamps) and len(set(stamps)) >= 6  # the 30 Hz clock, in order
+    assert stats["planned"] == stats["drawn_beside"] >= 2 and stats["dropped"] == 0
+    assert stats["drawn_by_reader"] == 1
+    here = CameraSensors(world, noise=noise, seed=4)
+    world.reset(1)
+    want = {}
+    while world.time < reads[-1][0] + 1e-9:
+        r = here.read()
+        want[r["cam_high"][1]] = r
+        world.advance(0.02)
+    stamp = kept["cam_high"][1]
+    np.testing.assert_array_equal(kept["cam_high"][0], want[stamp]["cam_high"][0])
+    np.testing.assert_array_equal(kept["cam_high"][2], want[stamp]["cam_high"][2])
+    last = reads[-1][1]["cam_left_wrist"][1]
+    np.testing.assert_array_equal(wrist_pixels, want[last]["cam_left_wrist"][0])
