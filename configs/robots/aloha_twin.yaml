@@ -18,9 +18,11 @@ twin:
     rate_hz: 30.0          # ALOHA's cameras run at 30 frames per second
     depth: true
     # Draw on the cameras' own thread beside the loop (twin/sensors.py; for --realtime):
-    # frames then arrive after their drawing time, as a real camera's do. Off: on this
-    # 2-core CPU drawing all three cameras at 224 px takes longer than the 33 ms frame
-    # period, so frames arrive 0.1 s old and the monitors hold (twin/README.md, round 3).
+    # frames then arrive after their drawing time, as a real camera's do, and only the
+    # cameras the loop will read at a capture are drawn (stack/runtime/frame_plan.py).
+    # Off by default: under load the thread's drawing time (about 100 ms a capture at
+    # load 8-12 on this 2-core VM) holds the frames' stamps past the monitors' 83 ms
+    # staleness bound; measure idle with /work/meas/rt2.sh (twin/README.md, branch rt2).
     own_thread: false
   depth_noise:
     model: camera          # clean | camera (holes, edge noise, quantization) | pseudo

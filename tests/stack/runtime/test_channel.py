@@ -108,3 +108,28 @@ def test_without_a_delay_a_chunk_is_computed_on_the_loop_thread_as_it_is_used_at
     p = SeedEcho()
     _, chunks, _ = run(p, steps=3, delay_s=0.0, beside=True)
     assert chunks == [True, True, True] and p.threads == {threading.current_thread().name}
+
+
+def test_with_frames_drawn_beside_the_loop_a_request_waits_for_drawn_frames():
+    """await_drawn (the twin draws on its camera thread): frames still to be drawn hold a
+    request back, the loop's thread never draws them, until MAX_FRAME_WAIT_STEPS."""
+    from stack.runtime.channel import MAX_FRAME_WAIT_STEPS
+
+    policy, ex = Policy(set()), Executor()
+    ex.holding = False
+    ch = PolicyChannel(policy, ex, Safety(), prompt="p", episode_seed=1, control_dt=0.02,
+                       delay_s=0.0, realtime=False)
+    ch.await_drawn = True
+    drawn = []
+
+    def undrawn(t):
+        frame = CameraFrame(lambda: drawn.append(t) or np.zeros((16, 16, 3), np.uint8), t)
+        return Observation(t, np.zeros(14), np.zeros(14), {"cam_high": frame})
+
+    waited = [ch.may_ask(k, undrawn(k * 0.02)) for k in range(MAX_FRAME_WAIT_STEPS)]
+    assert not any(waited) and drawn == []
+    assert ch.may_ask(MAX_FRAME_WAIT_STEPS, undrawn(0.5))  # waited long enough: once
+    assert ch.may_ask(MAX_FRAME_WAIT_STEPS + 1, obs(0.52))  # drawn: at once
+    assert ch.wants_within(30, 1)
+    ch.await_drawn = False
+    assert ch.may_ask(31, undrawn(0.62))  # simulated time: the reader draws
