@@ -126,3 +126,21 @@ def test_event_log_counts_depth_sent_and_depth_experts_used_while_z_mod_is_0():
         {"layer": 1, "experts": np.array([0, 4, 5, 1]), "n_general": 4, "n_modality": 2}])
     log.on_step(routed)  # two tokens of the z_mod = 0 request went to depth experts
     assert (log.depth_requests_while_off, log.modality_routing_without_depth) == (1, 2)
+
+
+def test_frame_age_is_that_of_the_oldest_frame_each_request_sent():
+    from robots.aloha.interface import CameraFrame
+
+    log = EventLog()
+    img = np.zeros((4, 4, 3), np.uint8)
+    for i, (stamps, sent) in enumerate([((0.00, 0.00), True), ((0.00, 0.04), False),
+                                        ((0.04, 0.00), True), ((0.08, 0.10), True)]):
+        rec = _step(np.zeros(14), i)
+        rec.t = 0.04 * i
+        rec.obs.cams = {c: CameraFrame(img, s) for c, s in zip(("a", "b"), stamps, strict=True)}
+        if sent:
+            rec.policy_input, rec.request_z_mod = {"images": {"a": img, "b": img}}, 1
+        log.on_step(rec)
+    age = log.frame_age()
+    assert age["requests"] == 3 and age["ms_max"] == pytest.approx(80.0)  # step 2: 0.08 - 0
+    assert age["ms_p50"] == pytest.approx(40.0)  # step 3: 0.12 - 0.08
