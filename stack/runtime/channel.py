@@ -290,8 +290,9 @@ class PolicyChannel:
     def _frames_drawn(self, step: int, obs: Observation | None) -> bool:
         """`await_drawn` (the twin draws its cameras beside the loop, on the frame plan):
         whether the policy's newest frames are drawn; a request waits for them (the plan
-        draws the first capture once a request is wanted), at most MAX_FRAME_WAIT_STEPS,
-        rather than draw on the loop's thread. Otherwise always."""
+        draws the first capture once a request is wanted), at most MAX_FRAME_WAIT_STEPS
+        (in a hold, for the frames the monitors have drawn), rather than draw on the
+        loop's thread. Otherwise always."""
         if not self.await_drawn or obs is None:
             return True
         cams = tuple(self.policy.cameras) or tuple(obs.cams)
@@ -300,8 +301,8 @@ class PolicyChannel:
             return True
         if self._waiting_since is None:
             self._waiting_since = step
-        if step - self._waiting_since < MAX_FRAME_WAIT_STEPS:
-            return False
+        if self.executor.holding or step - self._waiting_since < MAX_FRAME_WAIT_STEPS:
+            return False  # a hold waits for the monitors' drawn frames (10 Hz), not the loop
         self._waiting_since = step  # waited long enough: this once, the loop draws them
         return True
 

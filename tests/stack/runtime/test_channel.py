@@ -131,5 +131,9 @@ def test_with_frames_drawn_beside_the_loop_a_request_waits_for_drawn_frames():
     assert ch.may_ask(MAX_FRAME_WAIT_STEPS, undrawn(0.5))  # waited long enough: once
     assert ch.may_ask(MAX_FRAME_WAIT_STEPS + 1, obs(0.52))  # drawn: at once
     assert ch.wants_within(30, 1)
+    ex.holding = True  # a hold waits for the frames the monitors have drawn, however long
+    assert not any(ch.may_ask(40 + k, undrawn(0.8)) for k in range(2 * MAX_FRAME_WAIT_STEPS))
+    assert ch.may_ask(100, obs(2.0)) and not ch.wants_within(100, 1)
+    ex.holding = False
     ch.await_drawn = False
     assert ch.may_ask(31, undrawn(0.62))  # simulated time: the reader draws
