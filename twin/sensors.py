@@ -308,8 +308,9 @@ class CameraThread:
             self._render.capture(stamp, cams, tick)
             if first:  # a camera is on before its reader starts: the first frame of an
                 # episode is waited for (its reader's clock has not begun)
-                with self._cv:
-                    self._cv.wait_for(lambda: cap.ready or cap.lost or self._render.error)
+                with self._cv:  # (a failing render thread sets `error`, not this lock)
+                    while not (cap.ready or cap.lost or self._render.error):
+                        self._cv.wait(0.1)
                     self._raise()
 
     def newest(self) -> ThreadCapture | None:

@@ -206,3 +206,17 @@ def test_a_plan_draws_beside_the_reader_only_the_cameras_it_names(world):
     np.testing.assert_array_equal(kept["cam_high"][2], want[stamp]["cam_high"][2])
     last = reads[-1][1]["cam_left_wrist"][1]
     np.testing.assert_array_equal(wrist_pixels, want[last]["cam_left_wrist"][0])
+
+
+def test_a_failing_camera_thread_is_said_at_the_read_not_waited_for(world):
+    class Broken(DepthNoise):
+        def apply(self, depth, rng, rgb=None):
+            raise ArithmeticError("no noise today")
+
+    world.reset(1)
+    s = CameraSensors(world, noise=Broken(model="camera"), own_thread=True)
+    try:
+        with pytest.raises(RuntimeError, match="camera thread failed: ArithmeticError"):
+            s.read()  # the episode's first capture: waited for, and its failure said
+    finally:
+        s.close()
