@@ -65,6 +65,11 @@ class TwinPhysics:
         self.description = twin.description
         self.score_every = max(1, int(score_every))
         self._steps = 0
+        # What an undriven joint holds: its last goal, at first the pose the twin starts in.
+        # Re-targeting it to where it is each step would let gravity pull it down step by
+        # step (the arms sagged 0.2-0.4 rad in the seconds before a stack connected, and
+        # every episode then started off the twin's home pose).
+        self._held = self.positions()
 
     def positions(self) -> np.ndarray:
         q, _ = self.twin.joints()
@@ -78,8 +83,9 @@ class TwinPhysics:
 
     def step(self, targets: np.ndarray) -> None:
         d = self.description
-        here = self.positions()
-        goal = d.from_native(np.where(np.isnan(targets), here, targets), REAL)
+        driven = ~np.isnan(targets)
+        self._held[driven] = targets[driven]
+        goal = d.from_native(self._held, REAL)
         self.twin.command(np.clip(goal, d.lo, d.hi))
         self._steps += 1
         self.twin.advance(self.dt, score=self._steps % self.score_every == 0)

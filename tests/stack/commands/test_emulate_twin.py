@@ -55,3 +55,22 @@ def test_the_twin_moves_by_goal_positions_and_streams_its_cameras(tmp_path):
     seen = frame.depth[np.isfinite(frame.depth)]
     assert seen.size > 0.2 * frame.depth.size and 0.2 < np.median(seen) < 3.0
     assert np.all(np.isfinite(out["leaders"])) and out["leaders"].shape == (14,)
+
+
+def test_followers_rest_in_the_twins_start_pose_until_driven(tmp_path):
+    """Before a stack connects, no servo drives the followers (torque off): they must stay
+    in the pose the twin starts its episodes in. Re-aiming the twin's actuators at where
+    the arms are each step let gravity pull them down step by step (the elbows and wrists
+    0.2-0.4 rad off home after 3 s), and every emulated episode then began from a pose the
+    policy never saw."""
+    emu, twin = make_emulator("fold", tmp_path / "dev", physics="twin", camera_hz=0.0)
+    with emu.start(loop=False):
+        emu.run(duration=1.5)  # the world runs on its own, as while a stack loads its policy
+        args = emu.robot_config()["real"]["driver_args"]
+        d = DynamixelAloha(device=emu.port("follower_left"), **args)
+        d.open()
+        q = d.read_joints().positions
+        d.close()
+    home = twin.description.to_native(twin.description.home, "real")
+    twin.close()
+    assert np.abs(q - home).max() < 0.03, np.round(q - home, 3)
