@@ -320,7 +320,11 @@ def _add_emulate(p: argparse.ArgumentParser) -> None:
                    help="write a robot config here for `stack run --robot PATH.yaml`")
     p.add_argument("--physics", choices=("twin", "servo"), default="twin",
                    help="the MuJoCo twin (default) or the servos' own response (fast)")
-    p.add_argument("--seed", type=_seed, default=0, help="the twin's and the faults' seed")
+    # the world behind the followers is drawn by this seed (a robot's run cannot choose it):
+    # by default the one `stack run` starts at, so that both show the same episode
+    p.add_argument("--seed", type=_seed, default=HELD_OUT_SEED,
+                   help=f"the twin's and the faults' seed (default {HELD_OUT_SEED}: the "
+                   "seed `stack run` starts at)")
     p.add_argument("--dir", default=None, help="where the buses' pty names go (default: a "
                    "new temporary folder)")
     p.add_argument("--fault", action="append", default=[], metavar="SPEC",

@@ -37,8 +37,9 @@ def emulate_command(args: argparse.Namespace) -> int:
             emu.write_config(out)
         except OSError as e:
             raise UserError(f"cannot write {out}: {e.strerror}") from None
-        print(f"emulated ALOHA ({args.physics} physics, task {args.task}): buses in {folder}; "
-              f"robot config {out}: run `stack run --robot {out} --task {args.task}`",
+        print(f"emulated ALOHA ({args.physics} physics, task {args.task}, seed {args.seed}): "
+              f"buses in {folder}; robot config {out}: run "
+              f"`stack run --robot {out} --task {args.task}`",
               flush=True)
         printer.start()
         with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C: stop cleanly
@@ -72,6 +73,6 @@ def _summary(emu, twin) -> dict:
     out["timing"] = emu.timing()
     if twin is not None:
         score = twin.score()
-        out["twin"] = {"score": score.score, "success": score.success,
+        out["twin"] = {"seed": twin.seed, "score": score.score, "success": score.success,
                        "subgoals": score.subgoals}
     return out

@@ -74,3 +74,16 @@ def test_followers_rest_in_the_twins_start_pose_until_driven(tmp_path):
     home = twin.description.to_native(twin.description.home, "real")
     twin.close()
     assert np.abs(q - home).max() < 0.03, np.round(q - home, 3)
+
+
+def test_the_emulated_world_is_the_episode_stack_run_starts_at():
+    """The world behind the followers is drawn by emulate's --seed (a run over a robot
+    cannot choose it): left out on both, emulate and `stack run` show the same episode
+    (emulate defaulted to seed 0 while run started at 10000: the two were compared on
+    different cloths)."""
+    from stack.cli import build_parser
+
+    parse = build_parser().parse_args
+    emulate = parse(["emulate", "--task", "fold", "--write-config", "e.yaml"])
+    run = parse(["run", "--robot", "e.yaml", "--task", "fold"])
+    assert emulate.seed == run.seed
