@@ -337,8 +337,10 @@ def _add_emulate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-depth", action="store_true",
                    help="colour cameras only (default: each camera also a 16-bit depth "
                    "camera, as a RealSense D405)")
-    p.add_argument("--camera-size", type=_positive_int, default=96, metavar="PX",
-                   help="the rendered frames' side in pixels (default 96)")
+    p.add_argument("--camera-size", type=_positive_int, default=None, metavar="PX",
+                   help="the rendered frames' side in pixels (default: the twin's camera "
+                   "size, so that the policy gets the pixels `stack run --robot aloha_twin` "
+                   "gives it)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="stop after S seconds (default: serve until stopped)")
 

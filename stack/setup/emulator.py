@@ -18,13 +18,20 @@ from stack.setup.run_config import load_run_config
 
 
 def make_emulator(task: str, folder: Path, *, physics: str = "twin", seed: int = 0,
-                  faults: list[str] = (), camera_hz: float = 30.0, camera_size: int = 96,
-                  depth: bool = True) -> tuple[EmulatedAloha, object | None]:
+                  faults: list[str] = (), camera_hz: float = 30.0,
+                  camera_size: int | None = None, depth: bool = True
+                  ) -> tuple[EmulatedAloha, object | None]:
     """(the emulated robot, not started; the twin behind it or None). With the twin and
     camera_hz > 0, its cameras are served: RGB, and with `depth` 16-bit depth as a
-    RealSense D405 gives it (the twin's depth-camera noise model)."""
+    RealSense D405 gives it (the twin's depth-camera noise model), `camera_size` pixels
+    square (None: the twin config's camera size)."""
     cfg = load_run_config("aloha_twin", task)
     twin, leaders, cameras = None, None, None
+    if camera_size is None:
+        # Drawn at the twin's size and made the policy's size by the stack, as in a twin
+        # run: drawn at the policy's 96 px (and JPEG-coded at that size) the frames differ
+        # by 4.7 grey levels on average, and the first chunk by up to 0.08 rad.
+        camera_size = cfg.robot.twin.camera.width
     if physics == "twin":
         # the twin backend's own sensors draw nothing here: smallest frames, no depth
         cfg.robot.twin.camera.depth = False

@@ -87,3 +87,47 @@ def test_the_emulated_world_is_the_episode_stack_run_starts_at():
     emulate = parse(["emulate", "--task", "fold", "--write-config", "e.yaml"])
     run = parse(["run", "--robot", "e.yaml", "--task", "fold"])
     assert emulate.seed == run.seed
+
+
+def test_the_cameras_give_the_pixels_a_twin_run_gives_the_policy(tmp_path):
+    """By default the emulated cameras are drawn at the twin's camera size and reach the
+    policy through the stack's own resize, as in `stack run --robot aloha_twin`: through
+    JPEG and the wire, the policy's 96 px view of cam_high is the twin's to about 2.6 grey
+    levels (drawn at 96 px and coded at that size, it was 4.6 off)."""
+    from stack.runtime.observation import letterbox
+    from stack.setup.robots import make_backend
+    from stack.setup.run_config import load_run_config
+
+    emu, world = make_emulator("fold", tmp_path / "dev", physics="twin", camera_hz=10.0)
+    with emu.start(loop=False):
+        args = emu.robot_config()["real"]["driver_args"]
+        args.pop("depth_cameras")  # colour is what this test looks at
+        d = DynamixelAloha(device=emu.port("follower_left"), **args)
+        ready = threading.Event()
+        out: dict = {}
+
+        def look() -> None:
+            try:
+                d.open()  # waits for the first frame
+                out["frame"] = d.read_camera("cam_high").rgb
+                d.close()
+            except Exception as e:  # reported below, in the test's thread
+                out["error"] = e
+            finally:
+                ready.set()
+                emu.request_stop()
+
+        threading.Thread(target=look, daemon=True).start()
+        emu.run(duration=30.0)
+        ready.wait(5.0)
+    world.close()
+    assert "error" not in out, out.get("error")
+    cfg = load_run_config("aloha_twin", "fold")
+    twin = make_backend(cfg.robot, cfg.task, seed=0)
+    twin.connect()
+    expected = twin.read().cams["cam_high"].rgb
+    twin.close()
+    got = out["frame"]
+    assert got.shape == expected.shape
+    diff = np.abs(letterbox(got, 96).astype(float) - letterbox(expected, 96)).mean()
+    assert diff < 3.5, diff
