@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 from robots.aloha.interface import Robot, Score, TwinRobot
@@ -61,11 +61,13 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
     clock = LoopClock(parts.control_dt, twin, parts.realtime)
     wall0 = time.monotonic()
     ex.reset(robot.read().qpos)
+    t0 = None  # the robot clock at the first step: records and events count from it
     try:
         for step in range(parts.max_steps):
             late = clock.start()                                                 # on time?
             obs = robot.read()                                                   # read
             t = robot.now()
+            t0 = t if t0 is None else t0
             x = channel.receive(step, t)                                         # a chunk
             verdict = safety.observe(t, obs, robot.link(), channel.pending_since, ex,  # health
                                      check_frames=channel.may_ask(step))
@@ -75,7 +77,7 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
             robot.command(out.q_command)                                         # command
             safety.executed(out)
             score = twin.score() if twin else None
-            rec = _record(step, t, obs, out, z_mod, x, verdict, asked, score, twin, late)
+            rec = _record(step, t, t0, obs, out, z_mod, x, verdict, asked, score, twin, late)
             for s in subs:
                 s.on_step(rec)
             if ending.reached(verdict, score, clock.missed, parts.stop):
@@ -124,15 +126,18 @@ class Ending:
         return False
 
 
-def _record(step: int, t: float, obs: Any, out: ExecStep, z_mod: int, x: Exchange,
-            verdict: SafetyVerdict, asked: list, score: Score | None,
+def _record(step: int, t: float, t0: float, obs: Any, out: ExecStep, z_mod: int,
+            x: Exchange, verdict: SafetyVerdict, asked: list, score: Score | None,
             twin: TwinRobot | None, late: float | None) -> StepRecord:
+    """The step on the episode's clock (from its first step: the twin's sim time starts at
+    0, a robot's monotonic clock at whatever the computer's uptime is)."""
     # The supervisor's safe_hold/resume are the record; the executor's echo is not.
     echo = [e for e in out.events if e.kind not in ("safe_hold", "resume")]
+    events = [replace(e, t=e.t - t0) for e in (*x.events, *verdict.events, *asked, *echo)]
     return StepRecord(
-        step=step, t=t, obs=obs, q_measured=obs.qpos, q_policy=out.q_policy,
+        step=step, t=t - t0, obs=obs, q_measured=obs.qpos, q_policy=out.q_policy,
         q_limited=out.q_limited, q_command=out.q_command, z_mod=z_mod, chunk=x.chunk,
-        health=verdict.health, events=[*x.events, *verdict.events, *asked, *echo],
+        health=verdict.health, events=events,
         ground_truth=twin.ground_truth() if twin else {},
         subgoals=score.subgoals if score else {}, policy_input=x.sent,
         request_z_mod=x.sent_z_mod, holding=out.holding, lateness_s=late,

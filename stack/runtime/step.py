@@ -27,7 +27,7 @@ class ChunkEvent:
 @dataclass
 class StepRecord:
     step: int
-    t: float  # sim time in the twin, wall time on hardware (s)
+    t: float  # episode time (s): the twin's sim time; on hardware, wall time since step 0
     obs: Observation
     q_measured: np.ndarray  # [14]
     q_policy: np.ndarray  # [14] the blended chunk's target for this step
