@@ -133,7 +133,8 @@ def _record(step: int, t: float, t0: float, obs: Any, out: ExecStep, z_mod: int,
     0, a robot's monotonic clock at whatever the computer's uptime is)."""
     # The supervisor's safe_hold/resume are the record; the executor's echo is not.
     echo = [e for e in out.events if e.kind not in ("safe_hold", "resume")]
-    events = [replace(e, t=e.t - t0) for e in (*x.events, *verdict.events, *asked, *echo)]
+    # the channel's and safety's events carry the robot clock, the executor's its step x dt
+    events = [*(replace(e, t=e.t - t0) for e in (*x.events, *verdict.events, *asked)), *echo]
     return StepRecord(
         step=step, t=t - t0, obs=obs, q_measured=obs.qpos, q_policy=out.q_policy,
         q_limited=out.q_limited, q_command=out.q_command, z_mod=z_mod, chunk=x.chunk,
