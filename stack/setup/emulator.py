@@ -26,7 +26,7 @@ def make_emulator(task: str, folder: Path, *, physics: str = "twin", seed: int =
     RealSense D405 gives it (the twin's depth-camera noise model), `camera_size` pixels
     square (None: the twin config's camera size)."""
     cfg = load_run_config("aloha_twin", task)
-    twin, leaders, cameras = None, None, None
+    twin, cameras = None, None
     if camera_size is None:
         # Drawn at the twin's size and made the policy's size by the stack, as in a twin
         # run: drawn at the policy's 96 px (and JPEG-coded at that size) the frames differ
@@ -39,26 +39,34 @@ def make_emulator(task: str, folder: Path, *, physics: str = "twin", seed: int =
         twin = make_backend(cfg.robot, cfg.task, seed=seed)
         twin.connect()
         world_physics = TwinPhysics(twin, dt=1.0 / cfg.robot.control_hz)
-        leaders = _expert_leaders(twin)
         if camera_hz > 0:
             cameras = TwinCameras(twin, tuple(cfg.robot.cameras), camera_size, depth,
                                   seed=seed)
     else:
         world_physics = ServoPhysics()
     try:
-        emu = EmulatedAloha(folder, world_physics, leaders=leaders, seed=seed, faults=faults,
+        emu = EmulatedAloha(folder, world_physics, seed=seed, faults=faults,
                             cameras=cameras, camera_hz=max(camera_hz, 1e-3))
     except ValueError as e:
         raise UserError(f"stack emulate: {e}") from None
+    if twin is not None:
+        emu.leaders = _expert_leaders(twin, lambda: emu.first_command_at is not None)
     return emu, twin
 
 
-def _expert_leaders(twin):
-    """The leaders at each instant: the twin expert's next target, in real units."""
+def _expert_leaders(twin, started):
+    """The leaders at each instant: the twin expert's next target, in real units, from the
+    stack's first command to the followers (`started()`) on; before it, the pose the expert
+    starts from. The expert's plan runs on the world's clock from its first call: made when
+    the emulator started, it was over (the arms at rest after the fold) by the time `stack
+    teleop`, seconds later, recorded its first episode, and every episode stood still."""
     expert = twin.scripted_policy()
     d = twin.description
+    rest = d.to_native(d.home, REAL)
 
     def leaders(_t: float) -> np.ndarray:
+        if not started():
+            return rest  # the teleoperator's hands wait for the episode
         a = expert.infer({}, z_mod=1)["actions"][0].astype(np.float64)
         return d.to_native(a, REAL)
 

@@ -131,3 +131,38 @@ def test_the_cameras_give_the_pixels_a_twin_run_gives_the_policy(tmp_path):
     assert got.shape == expected.shape
     diff = np.abs(letterbox(got, 96).astype(float) - letterbox(expected, 96)).mean()
     assert diff < 3.5, diff
+
+
+def test_the_leaders_replay_the_expert_from_the_stacks_first_command(tmp_path):
+    """A teleoperator starts moving when the episode starts. The expert's plan runs on the
+    world's clock from its first call; made at the emulator's start, it was over (the arms
+    at rest after the fold) by the time a `stack teleop` seconds later recorded anything."""
+    emu, twin = make_emulator("fold", tmp_path / "dev", physics="twin", camera_hz=0.0)
+    home = twin.description.to_native(twin.description.home, "real")
+    out: dict = {}
+
+    def operate() -> None:
+        try:
+            args = emu.robot_config()["real"]["driver_args"]
+            d = DynamixelAloha(device=emu.port("follower_left"), **args)
+            threading.Event().wait(1.5)  # the stack loads its policy meanwhile
+            d.open()
+            out["waiting"] = d.read_leaders().positions
+            q = d.read_joints().positions
+            for _ in range(60):  # the episode: the followers are commanded
+                d.write_joints(q)
+                out["moving"] = d.read_leaders().positions
+                threading.Event().wait(0.02)
+            d.close()
+        except Exception as e:  # reported below, in the test's thread
+            out["error"] = e
+        finally:
+            emu.request_stop()
+
+    with emu.start(loop=False):
+        threading.Thread(target=operate, daemon=True).start()
+        emu.run(duration=30.0)
+    twin.close()
+    assert "error" not in out, out.get("error")
+    assert np.abs(out["waiting"] - home).max() < 0.01
+    assert np.abs(out["moving"] - home).max() > 0.05  # on its way to the cloth
