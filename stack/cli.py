@@ -320,7 +320,11 @@ def _add_emulate(p: argparse.ArgumentParser) -> None:
                    help="write a robot config here for `stack run --robot PATH.yaml`")
     p.add_argument("--physics", choices=("twin", "servo"), default="twin",
                    help="the MuJoCo twin (default) or the servos' own response (fast)")
-    p.add_argument("--seed", type=_seed, default=0, help="the twin's and the faults' seed")
+    # the world behind the followers is drawn by this seed (a robot's run cannot choose it):
+    # by default the one `stack run` starts at, so that both show the same episode
+    p.add_argument("--seed", type=_seed, default=HELD_OUT_SEED,
+                   help=f"the twin's and the faults' seed (default {HELD_OUT_SEED}: the "
+                   "seed `stack run` starts at)")
     p.add_argument("--dir", default=None, help="where the buses' pty names go (default: a "
                    "new temporary folder)")
     p.add_argument("--fault", action="append", default=[], metavar="SPEC",
@@ -333,8 +337,10 @@ def _add_emulate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-depth", action="store_true",
                    help="colour cameras only (default: each camera also a 16-bit depth "
                    "camera, as a RealSense D405)")
-    p.add_argument("--camera-size", type=_positive_int, default=96, metavar="PX",
-                   help="the rendered frames' side in pixels (default 96)")
+    p.add_argument("--camera-size", type=_positive_int, default=None, metavar="PX",
+                   help="the rendered frames' side in pixels (default: the twin's camera "
+                   "size, so that the policy gets the pixels `stack run --robot aloha_twin` "
+                   "gives it)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="stop after S seconds (default: serve until stopped)")
 

@@ -55,3 +55,114 @@ def test_the_twin_moves_by_goal_positions_and_streams_its_cameras(tmp_path):
     seen = frame.depth[np.isfinite(frame.depth)]
     assert seen.size > 0.2 * frame.depth.size and 0.2 < np.median(seen) < 3.0
     assert np.all(np.isfinite(out["leaders"])) and out["leaders"].shape == (14,)
+
+
+def test_followers_rest_in_the_twins_start_pose_until_driven(tmp_path):
+    """Before a stack connects, no servo drives the followers (torque off): they must stay
+    in the pose the twin starts its episodes in. Re-aiming the twin's actuators at where
+    the arms are each step let gravity pull them down step by step (the elbows and wrists
+    0.2-0.4 rad off home after 3 s), and every emulated episode then began from a pose the
+    policy never saw."""
+    emu, twin = make_emulator("fold", tmp_path / "dev", physics="twin", camera_hz=0.0)
+    with emu.start(loop=False):
+        emu.run(duration=1.5)  # the world runs on its own, as while a stack loads its policy
+        args = emu.robot_config()["real"]["driver_args"]
+        d = DynamixelAloha(device=emu.port("follower_left"), **args)
+        d.open()
+        q = d.read_joints().positions
+        d.close()
+    home = twin.description.to_native(twin.description.home, "real")
+    twin.close()
+    assert np.abs(q - home).max() < 0.03, np.round(q - home, 3)
+
+
+def test_the_emulated_world_is_the_episode_stack_run_starts_at():
+    """The world behind the followers is drawn by emulate's --seed (a run over a robot
+    cannot choose it): left out on both, emulate and `stack run` show the same episode
+    (emulate defaulted to seed 0 while run started at 10000: the two were compared on
+    different cloths)."""
+    from stack.cli import build_parser
+
+    parse = build_parser().parse_args
+    emulate = parse(["emulate", "--task", "fold", "--write-config", "e.yaml"])
+    run = parse(["run", "--robot", "e.yaml", "--task", "fold"])
+    assert emulate.seed == run.seed
+
+
+def test_the_cameras_give_the_pixels_a_twin_run_gives_the_policy(tmp_path):
+    """By default the emulated cameras are drawn at the twin's camera size and reach the
+    policy through the stack's own resize, as in `stack run --robot aloha_twin`: through
+    JPEG and the wire, the policy's 96 px view of cam_high is the twin's to about 2.6 grey
+    levels (drawn at 96 px and coded at that size, it was 4.6 off)."""
+    from stack.runtime.observation import letterbox
+    from stack.setup.robots import make_backend
+    from stack.setup.run_config import load_run_config
+
+    emu, world = make_emulator("fold", tmp_path / "dev", physics="twin", camera_hz=10.0)
+    with emu.start(loop=False):
+        args = emu.robot_config()["real"]["driver_args"]
+        args.pop("depth_cameras")  # colour is what this test looks at
+        d = DynamixelAloha(device=emu.port("follower_left"), **args)
+        ready = threading.Event()
+        out: dict = {}
+
+        def look() -> None:
+            try:
+                d.open()  # waits for the first frame
+                out["frame"] = d.read_camera("cam_high").rgb
+                d.close()
+            except Exception as e:  # reported below, in the test's thread
+                out["error"] = e
+            finally:
+                ready.set()
+                emu.request_stop()
+
+        threading.Thread(target=look, daemon=True).start()
+        emu.run(duration=30.0)
+        ready.wait(5.0)
+    world.close()
+    assert "error" not in out, out.get("error")
+    cfg = load_run_config("aloha_twin", "fold")
+    twin = make_backend(cfg.robot, cfg.task, seed=0)
+    twin.connect()
+    expected = twin.read().cams["cam_high"].rgb
+    twin.close()
+    got = out["frame"]
+    assert got.shape == expected.shape
+    diff = np.abs(letterbox(got, 96).astype(float) - letterbox(expected, 96)).mean()
+    assert diff < 3.5, diff
+
+
+def test_the_leaders_replay_the_expert_from_the_stacks_first_command(tmp_path):
+    """A teleoperator starts moving when the episode starts. The expert's plan runs on the
+    world's clock from its first call; made at the emulator's start, it was over (the arms
+    at rest after the fold) by the time a `stack teleop` seconds later recorded anything."""
+    emu, twin = make_emulator("fold", tmp_path / "dev", physics="twin", camera_hz=0.0)
+    home = twin.description.to_native(twin.description.home, "real")
+    out: dict = {}
+
+    def operate() -> None:
+        try:
+            args = emu.robot_config()["real"]["driver_args"]
+            d = DynamixelAloha(device=emu.port("follower_left"), **args)
+            threading.Event().wait(1.5)  # the stack loads its policy meanwhile
+            d.open()
+            out["waiting"] = d.read_leaders().positions
+            q = d.read_joints().positions
+            for _ in range(60):  # the episode: the followers are commanded
+                d.write_joints(q)
+                out["moving"] = d.read_leaders().positions
+                threading.Event().wait(0.02)
+            d.close()
+        except Exception as e:  # reported below, in the test's thread
+            out["error"] = e
+        finally:
+            emu.request_stop()
+
+    with emu.start(loop=False):
+        threading.Thread(target=operate, daemon=True).start()
+        emu.run(duration=30.0)
+    twin.close()
+    assert "error" not in out, out.get("error")
+    assert np.abs(out["waiting"] - home).max() < 0.01
+    assert np.abs(out["moving"] - home).max() > 0.05  # on its way to the cloth
