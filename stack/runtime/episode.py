@@ -149,5 +149,5 @@ def _record(step: int, t: float, t0: float, obs: Any, out: ExecStep, z_mod: int,
         health=verdict.health, events=events,
         ground_truth=twin.ground_truth() if twin else {},
         subgoals=score.subgoals if score else {}, policy_input=x.sent,
-        request_z_mod=x.sent_z_mod, holding=out.holding, lateness_s=late,
+        request_z_mod=x.sent_z_mod, holding=out.holding, lateness_s=late, clock_origin=t0,
     )  # fmt: skip

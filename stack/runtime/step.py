@@ -44,6 +44,9 @@ class StepRecord:
     request_z_mod: int | None = None  # the z_mod that request was sent with
     holding: bool = False  # the executor held the robot (safe hold) at this step
     lateness_s: float | None = None  # wall clock: how late this step began (None: sim time)
+    # The robot's clock at step 0: the frames' stamps are on that clock (t + clock_origin),
+    # not the episode's (0 in the twin; a robot's monotonic clock counts from its boot).
+    clock_origin: float = 0.0
 
 
 class StepSubscriber:

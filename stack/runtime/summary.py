@@ -111,7 +111,7 @@ class EventLog(StepSubscriber):
             stamps = [rec.obs.cams[c].rgb_stamp for c in (rec.policy_input or {}).get("images", {})
                       if c in rec.obs.cams]
             if stamps:
-                self.request_frame_age_s.append(rec.t - min(stamps))
+                self.request_frame_age_s.append(rec.t + rec.clock_origin - min(stamps))
             sent_depth = bool((rec.policy_input or {}).get("depth"))
             if rec.z_mod == 0 and (rec.request_z_mod == 1 or sent_depth):
                 self.depth_requests_while_off += 1

@@ -144,3 +144,18 @@ def test_frame_age_is_that_of_the_oldest_frame_each_request_sent():
     age = log.frame_age()
     assert age["requests"] == 3 and age["ms_max"] == pytest.approx(80.0)  # step 2: 0.08 - 0
     assert age["ms_p50"] == pytest.approx(40.0)  # step 3: 0.12 - 0.08
+
+
+def test_frame_age_on_a_robot_clock_that_does_not_start_at_zero():
+    # a robot's stamps are on its monotonic clock (thousands of seconds), the record's t on
+    # the episode's: the age is taken on the robot's clock, not between the two
+    from robots.aloha.interface import CameraFrame
+
+    log = EventLog()
+    img = np.zeros((4, 4, 3), np.uint8)
+    rec = _step(np.zeros(14), 3)
+    rec.t, rec.clock_origin = 0.06, 1530.0
+    rec.obs.cams = {"a": CameraFrame(img, 1530.03)}
+    rec.policy_input, rec.request_z_mod = {"images": {"a": img}}, 1
+    log.on_step(rec)
+    assert log.frame_age()["ms_max"] == pytest.approx(30.0)
