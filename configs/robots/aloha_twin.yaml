@@ -20,9 +20,10 @@ twin:
     # Draw on the cameras' own thread beside the loop (twin/sensors.py; for --realtime):
     # frames then arrive after their drawing time, as a real camera's do, and only the
     # cameras the loop will read at a capture are drawn (stack/runtime/frame_plan.py).
-    # Off by default: under load the thread's drawing time (about 100 ms a capture at
+    # Off by default: the thread's drawing time (31 ms a capture idle, about 100 ms at
     # load 8-12 on this 2-core VM) holds the frames' stamps past the monitors' 83 ms
-    # staleness bound; measure idle with /work/meas/rt2.sh (twin/README.md, branch rt2).
+    # staleness bound now and then: three safe holds in an idle fold episode, none
+    # without it (twin/README.md, "Measured", "The second core", round 3).
     own_thread: false
   depth_noise:
     model: camera          # clean | camera (holes, edge noise, quantization) | pseudo
