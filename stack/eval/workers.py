@@ -14,7 +14,10 @@ from __future__ import annotations
 import functools
 import json
 import multiprocessing as mp
+import os
 import signal
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
@@ -27,7 +30,24 @@ _ctx: assemble.RunContext | None = None
 _fn: EpisodeFn | None = None
 
 
-def _one_thread(init: Callable[..., None] | None, *initargs: Any) -> None:
+def _exit_with_parent(parent: int, period_s: float = 1.0) -> None:
+    """End this worker once the process that spawned it is gone. A pool's workers block
+    on its task queue, whose pipe every worker holds open too, so a parent killed (kill,
+    OOM, a closed terminal) never gives them an end of file: they would wait, or run
+    episodes for no one, for ever, each holding its policy and twin (seen here: a worker
+    of a killed `stack eval` still there 43 minutes later, 775 MB resident). `parent`: the
+    spawner's pid, as it knew it (it may be gone before this worker starts)."""
+
+    def watch() -> None:
+        while os.getppid() == parent:  # a dead parent's children are re-parented
+            time.sleep(period_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def _one_thread(parent: int, init: Callable[..., None] | None, *initargs: Any) -> None:
+    _exit_with_parent(parent)
     import torch
 
     # Ctrl-C reaches the whole process group; only the parent acts on it (it keeps the
@@ -50,7 +70,7 @@ def parallel_map(fn: Callable[..., Any], items: Sequence[Any], workers: int,
         min(workers, len(items)),
         mp_context=mp.get_context("spawn"),
         initializer=_one_thread,
-        initargs=(initializer, *initargs),
+        initargs=(os.getpid(), initializer, *initargs),
     )
     try:
         futures = {pool.submit(fn, *item): i for i, item in enumerate(items)}
