@@ -41,7 +41,7 @@ def joint(name: str) -> str:
 POLICY = "/policy"
 CHUNK = "/policy/chunk"
 CHUNK_LATENCY = "/policy/chunk/latency_ms"
-POLICY_INPUT = "/policy/input"  # the resized images the policy was given, per chunk
+POLICY_INPUT = "/policy/input"  # the resized images the policy was given, at each request
 ROUTING_EXPERTS = "/policy/routing/experts"  # tensor [layer, expert]: tokens routed
 ROUTING_TOKENS = "/policy/routing/tokens"  # tensor [layer, token]: 0 skipped, 1 + expert id
 ROUTING_MODALITY_SHARE = "/policy/routing/modality_share"  # per layer, share to modality experts

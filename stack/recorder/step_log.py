@@ -133,9 +133,12 @@ class StepLogger:
         for name, done in rec.subgoals.items():
             self._state(E.subgoal(name), "done" if done else "pending")
         if rec.chunk is not None:
-            self._chunk(rec.chunk, rec.policy_input if full else None)
+            self._chunk(rec.chunk)
         if not full:
             return
+        # At the step it was sent: its chunk arrives steps later, a policy beside the loop
+        # computing meanwhile (logged with the chunk, the twin's were never logged).
+        self._policy_input(rec.policy_input)
         for (cam, stream), (image, stamp) in frames.items():
             self._frame(E.cam_rgb(cam) if stream == "rgb" else E.cam_depth(cam), image, stamp,
                         "jpeg" if stream == "rgb" else "depth_mm", step, t)
@@ -182,7 +185,7 @@ class StepLogger:
             raise ValueError("OpenCV could not JPEG-encode a camera frame")
         return enc.tobytes()
 
-    def _chunk(self, chunk: ChunkEvent, policy_input: dict | None) -> None:
+    def _chunk(self, chunk: ChunkEvent) -> None:
         s = self.stream
         actions = np.asarray(chunk.actions, dtype=np.float32)
         s.log(
@@ -203,10 +206,12 @@ class StepLogger:
             self._routing(chunk.routing)
         if chunk.routing_trace and chunk.routing_trace.get("layers"):
             self._trace(chunk.routing_trace)
+
+    def _policy_input(self, policy_input: dict | None) -> None:
         for cam, img in ((policy_input or {}).get("images") or {}).items():
             if isinstance(img, np.ndarray) and img.ndim == 3 and img.dtype == np.uint8:
-                s.log(E.policy_input_rgb(cam),
-                      rr.EncodedImage(contents=self._jpeg(img), media_type="image/jpeg"))
+                self.stream.log(E.policy_input_rgb(cam),
+                                rr.EncodedImage(contents=self._jpeg(img), media_type="image/jpeg"))
 
     def _routing(self, routing: list[dict[str, Any]]) -> None:
         """Expert utilization [layer, expert] and the token-selection map [layer, token]."""

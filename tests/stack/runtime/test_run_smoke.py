@@ -69,6 +69,13 @@ def test_run_writes_summary_and_recording(task, policy, note, tmp_path, capsys):
         assert summary["variation"]["layout"] == "wide" and 1 <= len(kinds) <= 2
         assert set(summary["measures"]) == {f"{k}_moved" for k in kinds}
     assert (episode / "episode.rrd").stat().st_size > 0
+    if task == "fold":  # what the learned policy saw, logged at each request it was sent
+        from stack.recorder import entities as E
+        from stack.recorder.readback import Recording
+
+        paths = Recording(episode / "episode.rrd").entity_paths()
+        assert all(E.policy_input_rgb(c) in paths
+                   for c in ("cam_high", "cam_left_wrist", "cam_right_wrist"))
     table = capsys.readouterr().out
     assert episode.name in table and "success" in table
 
