@@ -14,36 +14,46 @@ from robots.aloha.drivers.dynamixel import DynamixelAloha  # noqa: E402
 from stack.setup.emulator import make_emulator  # noqa: E402
 
 
-def test_the_twin_moves_by_goal_positions_and_streams_its_cameras(tmp_path):
-    emu, twin = make_emulator("fold", tmp_path / "dev", physics="twin", camera_hz=5.0,
-                              camera_size=32)
+def _serve_while(emu, side) -> dict:
+    """Run the emulator on this thread (its loop must run where the twin was made) while
+    `side(out)`, the stack's side, runs on another; -> `out`, with "error" if it raised."""
     out: dict = {}
 
-    def drive() -> None:  # the stack's side, on a thread: the loop must run where the twin was made
+    def run_side() -> None:
         try:
-            args = emu.robot_config()["real"]["driver_args"]
-            d = DynamixelAloha(device=emu.port("follower_left"), **args)
-            d.open()
-            q0 = d.read_joints().positions
-            q = q0.copy()
-            q[0] += 0.15  # left waist
-            for _ in range(40):
-                d.read_joints()
-                d.write_joints(q)
-                threading.Event().wait(0.02)
-            out.update(q0=q0, q=d.read_joints().positions, twin_q=twin.joints()[0].copy(),
-                       frame=d.read_camera("cam_high"), leaders=d.read_leaders().positions)
-            d.close()
-        except Exception as e:  # reported below, in the test's thread
+            side(out)
+        except Exception as e:  # reported by the caller, in the test's thread
             out["error"] = e
         finally:
             emu.request_stop()
 
     with emu.start(loop=False):
-        worker = threading.Thread(target=drive, daemon=True)
+        worker = threading.Thread(target=run_side, daemon=True)
         worker.start()
         emu.run(duration=30.0)
         worker.join(timeout=5.0)
+    return out
+
+
+def test_the_twin_moves_by_goal_positions_and_streams_its_cameras(tmp_path):
+    emu, twin = make_emulator("fold", tmp_path / "dev", physics="twin", camera_hz=5.0,
+                              camera_size=32)
+    def drive(out: dict) -> None:
+        args = emu.robot_config()["real"]["driver_args"]
+        d = DynamixelAloha(device=emu.port("follower_left"), **args)
+        d.open()
+        q0 = d.read_joints().positions
+        q = q0.copy()
+        q[0] += 0.15  # left waist
+        for _ in range(40):
+            d.read_joints()
+            d.write_joints(q)
+            threading.Event().wait(0.02)
+        out.update(q0=q0, q=d.read_joints().positions, twin_q=twin.joints()[0].copy(),
+                   frame=d.read_camera("cam_high"), leaders=d.read_leaders().positions)
+        d.close()
+
+    out = _serve_while(emu, drive)
     twin.close()
     assert "error" not in out, out.get("error")
     assert out["q"][0] - out["q0"][0] == pytest.approx(0.15, abs=0.02)  # the twin's waist moved
@@ -99,27 +109,15 @@ def test_the_cameras_give_the_pixels_a_twin_run_gives_the_policy(tmp_path):
     from stack.setup.run_config import load_run_config
 
     emu, world = make_emulator("fold", tmp_path / "dev", physics="twin", camera_hz=10.0)
-    with emu.start(loop=False):
+    def look(out: dict) -> None:
         args = emu.robot_config()["real"]["driver_args"]
         args.pop("depth_cameras")  # colour is what this test looks at
         d = DynamixelAloha(device=emu.port("follower_left"), **args)
-        ready = threading.Event()
-        out: dict = {}
+        d.open()  # waits for the first frame
+        out["frame"] = d.read_camera("cam_high").rgb
+        d.close()
 
-        def look() -> None:
-            try:
-                d.open()  # waits for the first frame
-                out["frame"] = d.read_camera("cam_high").rgb
-                d.close()
-            except Exception as e:  # reported below, in the test's thread
-                out["error"] = e
-            finally:
-                ready.set()
-                emu.request_stop()
-
-        threading.Thread(target=look, daemon=True).start()
-        emu.run(duration=30.0)
-        ready.wait(5.0)
+    out = _serve_while(emu, look)
     world.close()
     assert "error" not in out, out.get("error")
     cfg = load_run_config("aloha_twin", "fold")
@@ -139,29 +137,20 @@ def test_the_leaders_replay_the_expert_from_the_stacks_first_command(tmp_path):
     at rest after the fold) by the time a `stack teleop` seconds later recorded anything."""
     emu, twin = make_emulator("fold", tmp_path / "dev", physics="twin", camera_hz=0.0)
     home = twin.description.to_native(twin.description.home, "real")
-    out: dict = {}
+    def operate(out: dict) -> None:
+        args = emu.robot_config()["real"]["driver_args"]
+        d = DynamixelAloha(device=emu.port("follower_left"), **args)
+        threading.Event().wait(1.5)  # the stack loads its policy meanwhile
+        d.open()
+        out["waiting"] = d.read_leaders().positions
+        q = d.read_joints().positions
+        for _ in range(60):  # the episode: the followers are commanded
+            d.write_joints(q)
+            out["moving"] = d.read_leaders().positions
+            threading.Event().wait(0.02)
+        d.close()
 
-    def operate() -> None:
-        try:
-            args = emu.robot_config()["real"]["driver_args"]
-            d = DynamixelAloha(device=emu.port("follower_left"), **args)
-            threading.Event().wait(1.5)  # the stack loads its policy meanwhile
-            d.open()
-            out["waiting"] = d.read_leaders().positions
-            q = d.read_joints().positions
-            for _ in range(60):  # the episode: the followers are commanded
-                d.write_joints(q)
-                out["moving"] = d.read_leaders().positions
-                threading.Event().wait(0.02)
-            d.close()
-        except Exception as e:  # reported below, in the test's thread
-            out["error"] = e
-        finally:
-            emu.request_stop()
-
-    with emu.start(loop=False):
-        threading.Thread(target=operate, daemon=True).start()
-        emu.run(duration=30.0)
+    out = _serve_while(emu, operate)
     twin.close()
     assert "error" not in out, out.get("error")
     assert np.abs(out["waiting"] - home).max() < 0.01
