@@ -72,6 +72,18 @@ class ClothesMotion:
     # The thick packet's crease wraps short of its grasp; carried further (5 cm), it drags
     # the packet's top layer out past the shoulders (run_expert, seeds 60000-60007).
     crease_release_offset: float = 0.04
+    # Closing on the crease, the inner finger lands on the packet and stays pinned there (it
+    # presses the packet into the table; the pinch point sat 1 cm inward of its plan) while
+    # the outer one alone pushes the crease in against it (pads 2 cm or more apart).
+    # Carried at once, the inner finger only swung shut once it came off the packet, and
+    # the crease had often slipped out by then (the inner finger read fully closed;
+    # 5 of 14 stack episodes, seeds 60100-60113). Lifted 6 mm slowly first and held there,
+    # the freed inner finger closes on the crease before the carry and stays on cloth (it
+    # read 0.18-0.21 of its opening through the carry, not 0.04): seeds 60108 and 60109
+    # (a crease end had slipped in each) went from 75 to 100.
+    crease_unstick: float = 0.006
+    unstick_s: float = 0.4
+    unstick_wait_s: float = 0.3
     arc_slack: float = 0.01
     retreat_height: float = 0.06
     # After a sleeve, back out toward the arm's own side this far: at 10 cm the left arm's
@@ -112,9 +124,12 @@ class ClothesMotion:
                     + self.rest_s)
         carry = self.sleeve_carry_s if phase == "sleeves" else self.fold_carry_s
         sleeves = phase == "sleeves"
+        hold = self.hold_s
+        if phase == "second_fold" and self.crease_unstick > 0:
+            hold += self.unstick_s + self.unstick_wait_s
         return (
             (self.sleeve_stagger_s + self.sleeve_backout_s if sleeves else 0.0)
-            + self.approach_s + self.descend_s + self.settle_s + self.close_s + self.hold_s
+            + self.approach_s + self.descend_s + self.settle_s + self.close_s + hold
             + carry + self.lay_s + self.open_s + self.retreat_s + self.rest_s
         )
 
@@ -193,7 +208,8 @@ class ClothesExpert:
         return np.mean([verts[self.mesh.index(a, b)] for a in cs for b in rs], axis=0)
 
     def _fold_path(self, start, grasp, fold, depth, release_offset, carry_s, sign, pinch,
-                   release_height, wait_s=0.0, rest_s=0.0, retreat_out=0.0, backout_s=0.0):
+                   release_height, wait_s=0.0, rest_s=0.0, retreat_out=0.0, backout_s=0.0,
+                   unstick=0.0):
         """One arm's path for one fold: grasp at `grasp` (xy), carry over the fold line at
         depth / 2 along `fold`, lay `release_offset` short of depth, let go, rise (and back
         `retreat_out` against the fold), rest; `wait_s` above the grasp point first, and
@@ -215,7 +231,11 @@ class ClothesExpert:
             .to(m.settle_s)
             .to(m.close_s, grip=scene.GRIPPER_CLOSED)
             .to(m.hold_s)
-            .to(carry_s, release, arc=(centre, fold, m.arc_slack))
+        )
+        if unstick > 0:  # a slow short lift, then still: the fingers close on what they hold
+            path.to(m.unstick_s, g + [0.0, 0.0, unstick]).to(m.unstick_wait_s)
+        (
+            path.to(carry_s, release, arc=(centre, fold, m.arc_slack))
             .to(m.lay_s)
             .to(m.open_s, grip=scene.GRIPPER_OPEN)
             .to(m.retreat_s, up)
@@ -259,7 +279,7 @@ class ClothesExpert:
         m = self.motion
         return self._garment_fold(verts, starts, cols, s.body_rows // 2, s.body_rows,
                                   m.crease_pinch_height, m.crease_release_offset,
-                                  m.crease_release_height)
+                                  m.crease_release_height, unstick=m.crease_unstick)
 
     def _left_sleeve_redo(self, verts, starts) -> list[ArmPath] | None:
         return self._sleeve_redo(verts, starts, 0)
@@ -360,7 +380,7 @@ class ClothesExpert:
         return paths if any_short else None
 
     def _garment_fold(self, verts, starts, cols, near_row, far_row, pinch, offset,
-                      release_height) -> list[ArmPath]:
+                      release_height, **grasp) -> list[ArmPath]:
         """Both arms carry the edge at `near_row` onto the one at `far_row`."""
         paths = []
         for start, c, sign in zip(starts, cols, (1.0, -1.0), strict=True):
@@ -368,7 +388,8 @@ class ClothesExpert:
             fold = _horizontal(far - near)
             depth = float(np.dot(far[:2] - near[:2], fold[:2]))
             paths.append(self._fold_path(start, near, fold, depth, offset,
-                                         self.motion.fold_carry_s, sign, pinch, release_height))
+                                         self.motion.fold_carry_s, sign, pinch, release_height,
+                                         **grasp))
         return paths
 
 
