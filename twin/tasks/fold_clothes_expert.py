@@ -361,6 +361,8 @@ class ClothesExpert:
         """Each arm whose crease end lies short of the shoulders drags it there (a pinch
         where the crease lies, a short lift, a straight drag along the fold, lay, open)."""
         s, m = self.mesh.shape, self.motion
+        if self.world.ground_truth()["task/subgoals"][SUBGOALS.index("second_fold")]:
+            return None  # the fold holds as it lies: a drag could only spoil it
         cols = (s.sleeve_cols + 1, s.sleeve_cols + s.body_cols - 1)
         paths, any_short = [], False
         for start, c, sign in zip(starts, cols, (1.0, -1.0), strict=True):
