@@ -7,7 +7,9 @@ Each of the three folds is the fold expert's move (`pinch_motion`): pinch an edg
 gripper pointing down, its closing axis across the edge, fingers wide open, pinch point
 just above the table; close; carry along an arc about the fold line; lay it a little short
 of its target; open; rise; rest while the garment settles (and the scorer latches the
-subgoal). Grasps are by friction only.
+subgoal). Grasps are by friction only. The crease is first lifted a few millimetres and held
+there, so the finger pinned on the packet closes on it before the carry; once the right
+sleeve is let go, that gripper sweeps on a little, pushing its standing tip down forward.
 
 Planning: each fold is planned with mink (`PinchPlanner`) from the garment's ground truth
 when the expert's horizon first reaches it, starting from where the previous plan ends, so
@@ -68,6 +70,18 @@ class ClothesMotion:
     release_height: float = 0.02
     crease_release_height: float = 0.04  # above the packet's two layers and the sleeves
     sleeve_release_offset: float = 0.0  # along the fold, from the sleeve's mirror image
+    # The sleeve's tip stands up between the fingers when laid (its vertices 1-2 cm above
+    # the pinch point); let go, it fell forward (the tip 1.2-1.9 cm past its target) or,
+    # in 4 of 28 sleeves, back onto the sleeve (2.7-3 cm short, raised: the tolerance is
+    # 3; stack, seeds 60100-60113). Open, the right arm sweeps on along the fold, 5 mm up
+    # (its trailing finger pushes the tip down ahead), before it rises: with 2 cm on both
+    # arms none of the 28 fell back (sleeves only), at 1.2 cm 60105's right one did. The
+    # left arm does not sweep: its gripper bar (closing along x, 7 cm to each side of the
+    # pinch point) swept into the right one's, waiting over its sleeve (the executor's
+    # arm-arm limit bound at 2 mm), and at 1.2 cm a left tip still fell back (60200).
+    sleeve_sweep: float = 0.02  # the right arm's
+    sweep_lift: float = 0.005
+    sweep_s: float = 0.3
     release_offset: float = -0.02  # along the fold, from the far edge
     # The thick packet's crease wraps short of its grasp; carried further (5 cm), it drags
     # the packet's top layer out past the shoulders (run_expert, seeds 60000-60007).
@@ -88,8 +102,9 @@ class ClothesMotion:
     retreat_height: float = 0.06
     # After a sleeve, back out toward the arm's own side this far: at 10 cm the left arm's
     # gripper bar stayed 0-2 cm from the right one's while that laid its sleeve and rose
-    # (the plan's arm-arm distance; the executor keeps 3 cm and pushed the right arm off)
-    sleeve_retreat_out: float = 0.16
+    # (the plan's arm-arm distance; the executor keeps 3 cm and pushed the right arm off);
+    # 16 cm kept the plan's 5 cm until the right arm swept 2 cm further in (4.0 cm).
+    sleeve_retreat_out: float = 0.18
     sleeve_backout_s: float = 0.5  # at once: the executor keeps the arms 3 cm apart, and the
     # left one, lingering near the middle, pushed the right off its sleeve
     max_joint_speed: float = 1.5  # rad/s, arm joints, in the plan
@@ -111,10 +126,11 @@ class ClothesMotion:
     sleeve_redo_gap: float = 0.025
 
     def duration(self, phase: str) -> float:
+        sweep = self.sweep_s if self.sleeve_sweep > 0 else 0.0  # the sleeves' sweep
         if phase.endswith("_redo"):
             return (self.approach_s + self.descend_s + self.settle_s + self.close_s
                     + self.hold_s + max(2 * self.re_lay_lift_s + self.drag_s,
-                                        self.sleeve_carry_s)
+                                        self.sleeve_carry_s + sweep)
                     + self.lay_s + self.open_s + self.retreat_s + self.sleeve_backout_s
                     + self.rest_s)
         if phase == "re_lay":
@@ -128,7 +144,7 @@ class ClothesMotion:
         if phase == "second_fold" and self.crease_unstick > 0:
             hold += self.unstick_s + self.unstick_wait_s
         return (
-            (self.sleeve_stagger_s + self.sleeve_backout_s if sleeves else 0.0)
+            (self.sleeve_stagger_s + self.sleeve_backout_s + sweep if sleeves else 0.0)
             + self.approach_s + self.descend_s + self.settle_s + self.close_s + hold
             + carry + self.lay_s + self.open_s + self.retreat_s + self.rest_s
         )
@@ -209,7 +225,7 @@ class ClothesExpert:
 
     def _fold_path(self, start, grasp, fold, depth, release_offset, carry_s, sign, pinch,
                    release_height, wait_s=0.0, rest_s=0.0, retreat_out=0.0, backout_s=0.0,
-                   unstick=0.0):
+                   sweep=0.0, unstick=0.0):
         """One arm's path for one fold: grasp at `grasp` (xy), carry over the fold line at
         depth / 2 along `fold`, lay `release_offset` short of depth, let go, rise (and back
         `retreat_out` against the fold), rest; `wait_s` above the grasp point first, and
@@ -238,8 +254,11 @@ class ClothesExpert:
             path.to(carry_s, release, arc=(centre, fold, m.arc_slack))
             .to(m.lay_s)
             .to(m.open_s, grip=scene.GRIPPER_OPEN)
-            .to(m.retreat_s, up)
         )
+        if sweep > 0:  # open, push the edge standing up between the fingers down ahead
+            path.to(m.sweep_s, release + fold * sweep + [0.0, 0.0, m.sweep_lift])
+            up = path.p + [0.0, 0.0, m.retreat_height - m.sweep_lift]
+        path.to(m.retreat_s, up)
         if backout_s > 0:  # only once clear: fingers that still touch drag the edge back
             path.to(backout_s, up - fold * retreat_out)
         return path.to(m.rest_s + rest_s)
@@ -251,9 +270,9 @@ class ClothesExpert:
         # The left arm folds the left sleeve (tip column 0), the right arm the right one;
         # closing axes as the fold expert's: along the fold (left), against it (right).
         m = self.motion
-        for start, tip_c, seam_c, sign, wait_s in (
-            (starts[0], 0, s.sleeve_cols, 1.0, 0.0),
-            (starts[1], s.cols, s.cols - s.sleeve_cols, 1.0, m.sleeve_stagger_s),
+        for start, tip_c, seam_c, sign, wait_s, sweep in (
+            (starts[0], 0, s.sleeve_cols, 1.0, 0.0, 0.0),
+            (starts[1], s.cols, s.cols - s.sleeve_cols, 1.0, m.sleeve_stagger_s, m.sleeve_sweep),
         ):
             tip, seam = self._vertex(verts, tip_c, r), self._vertex(verts, seam_c, r)
             fold = _horizontal(seam - tip)
@@ -263,7 +282,7 @@ class ClothesExpert:
                                          m.release_height, wait_s=wait_s,
                                          rest_s=m.sleeve_stagger_s - wait_s,
                                          retreat_out=m.sleeve_retreat_out,
-                                         backout_s=m.sleeve_backout_s))
+                                         backout_s=m.sleeve_backout_s, sweep=sweep))
         return paths
 
     def _first_fold(self, verts, starts) -> list[ArmPath]:
@@ -327,7 +346,8 @@ class ClothesExpert:
             length = float(np.dot(flat_seam[:2] - tip[:2], fold[:2]))
             path = self._fold_path(starts[arm], tip, fold, 2 * length, m.sleeve_release_offset,
                                    m.sleeve_carry_s, 1.0, m.pinch_height, m.release_height,
-                                   retreat_out=m.sleeve_retreat_out, backout_s=m.sleeve_backout_s)
+                                   retreat_out=m.sleeve_retreat_out, backout_s=m.sleeve_backout_s,
+                                   sweep=m.sleeve_sweep if arm == 1 else 0.0)
         else:  # over the body, off its place: drag it there, as the re-lay drags a crease
             g = tip + [0.0, 0.0, m.re_lay_pinch]
             path = self._drag_path(starts[arm], g, np.array([*offset, 0.0]), down_rot(fold[:2]))
