@@ -114,7 +114,10 @@ class ClothesMotion:
     # it lies on the packet and drags it onto the shoulders; otherwise both arms stay still.
     re_lay_gap: float = 0.015
     re_lay_lift: float = 0.015  # up from the crease, to drag it over the packet
-    re_lay_offset: float = 0.02  # past the shoulders along the fold
+    # past the shoulders along the fold: dragged 2 cm past, the crease edge ended 3.3 cm
+    # off (60205) or 1.5-1.9 cm while pressed down and 3.6 once let go (60208), both
+    # failing; 3.5 cm past, both passed (edge 1.4 cm), as did 60200 and 60201 (re-laid).
+    re_lay_offset: float = 0.035
     re_lay_pinch: float = 0.003  # pinch point above the crease's vertices (tips under them)
     re_lay_lift_s: float = 0.4
     drag_s: float = 1.5
