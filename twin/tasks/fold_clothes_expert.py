@@ -7,7 +7,9 @@ Each of the three folds is the fold expert's move (`pinch_motion`): pinch an edg
 gripper pointing down, its closing axis across the edge, fingers wide open, pinch point
 just above the table; close; carry along an arc about the fold line; lay it a little short
 of its target; open; rise; rest while the garment settles (and the scorer latches the
-subgoal). Grasps are by friction only.
+subgoal). Grasps are by friction only. The crease is first lifted a few millimetres and held
+there, so the finger pinned on the packet closes on it before the carry; once the right
+sleeve is let go, that gripper sweeps on a little, pushing its standing tip down forward.
 
 Planning: each fold is planned with mink (`PinchPlanner`) from the garment's ground truth
 when the expert's horizon first reaches it, starting from where the previous plan ends, so
@@ -68,16 +70,41 @@ class ClothesMotion:
     release_height: float = 0.02
     crease_release_height: float = 0.04  # above the packet's two layers and the sleeves
     sleeve_release_offset: float = 0.0  # along the fold, from the sleeve's mirror image
+    # The sleeve's tip stands up between the fingers when laid (its vertices 1-2 cm above
+    # the pinch point); let go, it fell forward (the tip 1.2-1.9 cm past its target) or,
+    # in 4 of 28 sleeves, back onto the sleeve (2.7-3 cm short, raised: the tolerance is
+    # 3; stack, seeds 60100-60113). Open, the right arm sweeps on along the fold, 5 mm up
+    # (its trailing finger pushes the tip down ahead), before it rises: with 2 cm on both
+    # arms none of the 28 fell back (sleeves only), at 1.2 cm 60105's right one did. The
+    # left arm does not sweep: its gripper bar (closing along x, 7 cm to each side of the
+    # pinch point) swept into the right one's, waiting over its sleeve (the executor's
+    # arm-arm limit bound at 2 mm), and at 1.2 cm a left tip still fell back (60200).
+    sleeve_sweep: float = 0.02  # the right arm's
+    sweep_lift: float = 0.005
+    sweep_s: float = 0.3
     release_offset: float = -0.02  # along the fold, from the far edge
     # The thick packet's crease wraps short of its grasp; carried further (5 cm), it drags
     # the packet's top layer out past the shoulders (run_expert, seeds 60000-60007).
     crease_release_offset: float = 0.04
+    # Closing on the crease, the inner finger lands on the packet and stays pinned there (it
+    # presses the packet into the table; the pinch point sat 1 cm inward of its plan) while
+    # the outer one alone pushes the crease in against it (pads 2 cm or more apart).
+    # Carried at once, the inner finger only swung shut once it came off the packet, and
+    # the crease had often slipped out by then (the inner finger read fully closed;
+    # 5 of 14 stack episodes, seeds 60100-60113). Lifted 6 mm slowly first and held there,
+    # the freed inner finger closes on the crease before the carry and stays on cloth (it
+    # read 0.18-0.21 of its opening through the carry, not 0.04): seeds 60108 and 60109
+    # (a crease end had slipped in each) went from 75 to 100.
+    crease_unstick: float = 0.006
+    unstick_s: float = 0.4
+    unstick_wait_s: float = 0.3
     arc_slack: float = 0.01
     retreat_height: float = 0.06
     # After a sleeve, back out toward the arm's own side this far: at 10 cm the left arm's
     # gripper bar stayed 0-2 cm from the right one's while that laid its sleeve and rose
-    # (the plan's arm-arm distance; the executor keeps 3 cm and pushed the right arm off)
-    sleeve_retreat_out: float = 0.16
+    # (the plan's arm-arm distance; the executor keeps 3 cm and pushed the right arm off);
+    # 16 cm kept the plan's 5 cm until the right arm swept 2 cm further in (4.0 cm).
+    sleeve_retreat_out: float = 0.18
     sleeve_backout_s: float = 0.5  # at once: the executor keeps the arms 3 cm apart, and the
     # left one, lingering near the middle, pushed the right off its sleeve
     max_joint_speed: float = 1.5  # rad/s, arm joints, in the plan
@@ -87,7 +114,10 @@ class ClothesMotion:
     # it lies on the packet and drags it onto the shoulders; otherwise both arms stay still.
     re_lay_gap: float = 0.015
     re_lay_lift: float = 0.015  # up from the crease, to drag it over the packet
-    re_lay_offset: float = 0.02  # past the shoulders along the fold
+    # past the shoulders along the fold: dragged 2 cm past, the crease edge ended 3.3 cm
+    # off (60205) or 1.5-1.9 cm while pressed down and 3.6 once let go (60208), both
+    # failing; 3.5 cm past, both passed (edge 1.4 cm), as did 60200 and 60201 (re-laid).
+    re_lay_offset: float = 0.035
     re_lay_pinch: float = 0.003  # pinch point above the crease's vertices (tips under them)
     re_lay_lift_s: float = 0.4
     drag_s: float = 1.5
@@ -99,10 +129,11 @@ class ClothesMotion:
     sleeve_redo_gap: float = 0.025
 
     def duration(self, phase: str) -> float:
+        sweep = self.sweep_s if self.sleeve_sweep > 0 else 0.0  # the sleeves' sweep
         if phase.endswith("_redo"):
             return (self.approach_s + self.descend_s + self.settle_s + self.close_s
                     + self.hold_s + max(2 * self.re_lay_lift_s + self.drag_s,
-                                        self.sleeve_carry_s)
+                                        self.sleeve_carry_s + sweep)
                     + self.lay_s + self.open_s + self.retreat_s + self.sleeve_backout_s
                     + self.rest_s)
         if phase == "re_lay":
@@ -112,9 +143,12 @@ class ClothesMotion:
                     + self.rest_s)
         carry = self.sleeve_carry_s if phase == "sleeves" else self.fold_carry_s
         sleeves = phase == "sleeves"
+        hold = self.hold_s
+        if phase == "second_fold" and self.crease_unstick > 0:
+            hold += self.unstick_s + self.unstick_wait_s
         return (
-            (self.sleeve_stagger_s + self.sleeve_backout_s if sleeves else 0.0)
-            + self.approach_s + self.descend_s + self.settle_s + self.close_s + self.hold_s
+            (self.sleeve_stagger_s + self.sleeve_backout_s + sweep if sleeves else 0.0)
+            + self.approach_s + self.descend_s + self.settle_s + self.close_s + hold
             + carry + self.lay_s + self.open_s + self.retreat_s + self.rest_s
         )
 
@@ -193,7 +227,8 @@ class ClothesExpert:
         return np.mean([verts[self.mesh.index(a, b)] for a in cs for b in rs], axis=0)
 
     def _fold_path(self, start, grasp, fold, depth, release_offset, carry_s, sign, pinch,
-                   release_height, wait_s=0.0, rest_s=0.0, retreat_out=0.0, backout_s=0.0):
+                   release_height, wait_s=0.0, rest_s=0.0, retreat_out=0.0, backout_s=0.0,
+                   sweep=0.0, unstick=0.0):
         """One arm's path for one fold: grasp at `grasp` (xy), carry over the fold line at
         depth / 2 along `fold`, lay `release_offset` short of depth, let go, rise (and back
         `retreat_out` against the fold), rest; `wait_s` above the grasp point first, and
@@ -215,11 +250,18 @@ class ClothesExpert:
             .to(m.settle_s)
             .to(m.close_s, grip=scene.GRIPPER_CLOSED)
             .to(m.hold_s)
-            .to(carry_s, release, arc=(centre, fold, m.arc_slack))
+        )
+        if unstick > 0:  # a slow short lift, then still: the fingers close on what they hold
+            path.to(m.unstick_s, g + [0.0, 0.0, unstick]).to(m.unstick_wait_s)
+        (
+            path.to(carry_s, release, arc=(centre, fold, m.arc_slack))
             .to(m.lay_s)
             .to(m.open_s, grip=scene.GRIPPER_OPEN)
-            .to(m.retreat_s, up)
         )
+        if sweep > 0:  # open, push the edge standing up between the fingers down ahead
+            path.to(m.sweep_s, release + fold * sweep + [0.0, 0.0, m.sweep_lift])
+            up = path.p + [0.0, 0.0, m.retreat_height - m.sweep_lift]
+        path.to(m.retreat_s, up)
         if backout_s > 0:  # only once clear: fingers that still touch drag the edge back
             path.to(backout_s, up - fold * retreat_out)
         return path.to(m.rest_s + rest_s)
@@ -231,9 +273,9 @@ class ClothesExpert:
         # The left arm folds the left sleeve (tip column 0), the right arm the right one;
         # closing axes as the fold expert's: along the fold (left), against it (right).
         m = self.motion
-        for start, tip_c, seam_c, sign, wait_s in (
-            (starts[0], 0, s.sleeve_cols, 1.0, 0.0),
-            (starts[1], s.cols, s.cols - s.sleeve_cols, 1.0, m.sleeve_stagger_s),
+        for start, tip_c, seam_c, sign, wait_s, sweep in (
+            (starts[0], 0, s.sleeve_cols, 1.0, 0.0, 0.0),
+            (starts[1], s.cols, s.cols - s.sleeve_cols, 1.0, m.sleeve_stagger_s, m.sleeve_sweep),
         ):
             tip, seam = self._vertex(verts, tip_c, r), self._vertex(verts, seam_c, r)
             fold = _horizontal(seam - tip)
@@ -243,7 +285,7 @@ class ClothesExpert:
                                          m.release_height, wait_s=wait_s,
                                          rest_s=m.sleeve_stagger_s - wait_s,
                                          retreat_out=m.sleeve_retreat_out,
-                                         backout_s=m.sleeve_backout_s))
+                                         backout_s=m.sleeve_backout_s, sweep=sweep))
         return paths
 
     def _first_fold(self, verts, starts) -> list[ArmPath]:
@@ -259,7 +301,7 @@ class ClothesExpert:
         m = self.motion
         return self._garment_fold(verts, starts, cols, s.body_rows // 2, s.body_rows,
                                   m.crease_pinch_height, m.crease_release_offset,
-                                  m.crease_release_height)
+                                  m.crease_release_height, unstick=m.crease_unstick)
 
     def _left_sleeve_redo(self, verts, starts) -> list[ArmPath] | None:
         return self._sleeve_redo(verts, starts, 0)
@@ -307,7 +349,8 @@ class ClothesExpert:
             length = float(np.dot(flat_seam[:2] - tip[:2], fold[:2]))
             path = self._fold_path(starts[arm], tip, fold, 2 * length, m.sleeve_release_offset,
                                    m.sleeve_carry_s, 1.0, m.pinch_height, m.release_height,
-                                   retreat_out=m.sleeve_retreat_out, backout_s=m.sleeve_backout_s)
+                                   retreat_out=m.sleeve_retreat_out, backout_s=m.sleeve_backout_s,
+                                   sweep=m.sleeve_sweep if arm == 1 else 0.0)
         else:  # over the body, off its place: drag it there, as the re-lay drags a crease
             g = tip + [0.0, 0.0, m.re_lay_pinch]
             path = self._drag_path(starts[arm], g, np.array([*offset, 0.0]), down_rot(fold[:2]))
@@ -341,6 +384,8 @@ class ClothesExpert:
         """Each arm whose crease end lies short of the shoulders drags it there (a pinch
         where the crease lies, a short lift, a straight drag along the fold, lay, open)."""
         s, m = self.mesh.shape, self.motion
+        if self.world.ground_truth()["task/subgoals"][SUBGOALS.index("second_fold")]:
+            return None  # the fold holds as it lies: a drag could only spoil it
         cols = (s.sleeve_cols + 1, s.sleeve_cols + s.body_cols - 1)
         paths, any_short = [], False
         for start, c, sign in zip(starts, cols, (1.0, -1.0), strict=True):
@@ -360,7 +405,7 @@ class ClothesExpert:
         return paths if any_short else None
 
     def _garment_fold(self, verts, starts, cols, near_row, far_row, pinch, offset,
-                      release_height) -> list[ArmPath]:
+                      release_height, **grasp) -> list[ArmPath]:
         """Both arms carry the edge at `near_row` onto the one at `far_row`."""
         paths = []
         for start, c, sign in zip(starts, cols, (1.0, -1.0), strict=True):
@@ -368,7 +413,8 @@ class ClothesExpert:
             fold = _horizontal(far - near)
             depth = float(np.dot(far[:2] - near[:2], fold[:2]))
             paths.append(self._fold_path(start, near, fold, depth, offset,
-                                         self.motion.fold_carry_s, sign, pinch, release_height))
+                                         self.motion.fold_carry_s, sign, pinch, release_height,
+                                         **grasp))
         return paths
 
 
