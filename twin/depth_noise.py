@@ -100,6 +100,13 @@ class DepthNoise:
             raise ValueError("pseudo depth is estimated from the RGB frame: pass rgb")
         return self._pseudo(depth, rng, rgb)
 
+    def apply_to_frame(self, depth: np.ndarray, rgb: np.ndarray | None, seed: int,
+                       camera: int, tick: int) -> np.ndarray:
+        """`apply` with a camera frame's own generator, one per (seed, camera index,
+        capture tick): the same noise however often, and on whichever thread, the frame is
+        drawn."""
+        return self.apply(depth, np.random.default_rng([seed, camera, tick]), rgb)
+
     def no_reading(
         self, z: np.ndarray, rng: np.random.Generator, rgb: np.ndarray | None = None
     ) -> np.ndarray:

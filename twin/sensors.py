@@ -163,9 +163,7 @@ class CameraSensors:
                depth: np.ndarray | None) -> tuple[np.ndarray | None, ...]:
         """A drawn camera's frames as delivered: depth noised, both read-only."""
         if depth is not None:
-            # One generator per (seed, camera, tick): the same noise however often read.
-            rng = np.random.default_rng([self.seed, i, tick])
-            depth = self.noise[cam].apply(depth, rng, rgb)
+            depth = self.noise[cam].apply_to_frame(depth, rgb, self.seed, i, tick)
         return _frozen(rgb), _frozen(depth)
 
     def _advance_clock(self, t: float) -> None:

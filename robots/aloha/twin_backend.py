@@ -216,8 +216,7 @@ class TwinBackend:
 
         def finish(cam, tick, rgb, d):
             if d is not None:
-                rng = np.random.default_rng([seed, config.cameras.index(cam), tick])
-                d = noise.apply(d, rng, rgb)
+                d = noise.apply_to_frame(d, rgb, seed, config.cameras.index(cam), tick)
             return rgb, d
 
         def publish(frames, stamp, tick):

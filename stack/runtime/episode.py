@@ -60,7 +60,8 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
                             realtime=parts.realtime, beside=parts.infer_beside)
     ending = Ending(parts.settle_steps, parts.max_missed)
     clock = LoopClock(parts.control_dt, twin, parts.realtime)
-    if parts.realtime and twin is not None:  # draw beside the loop only what it will read
+    planned = parts.realtime and twin is not None  # draw beside the loop what it will read
+    if planned:
         cams = tuple(parts.policy.cameras) or tuple(robot.description.cameras)
         plan = FramePlan(channel, parts.control_dt, cams, [safety, *subs])
         channel.await_drawn = twin.plan_frames(plan)
@@ -90,7 +91,7 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
             clock.end()                                       # step the twin, keep the period
     finally:
         channel.close()
-        if parts.realtime and twin is not None:
+        if planned:
             twin.plan_frames(None)
     summary = summarize(parts.meta, seed, log, audit, score=ending.score,
                         end_reason=ending.reason, executor=ex, control_dt=parts.control_dt,
