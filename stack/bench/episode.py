@@ -117,6 +117,9 @@ class _TimedNoise:
     def apply(self, *args: Any, **kwargs: Any) -> Any:
         return self.clock.timed("depth_noise", self.model.apply, *args, **kwargs)
 
+    def apply_to_frame(self, *args: Any, **kwargs: Any) -> Any:  # the sensors' call
+        return self.clock.timed("depth_noise", self.model.apply_to_frame, *args, **kwargs)
+
 
 def measure(task: str, depth: bool, *, policy: str | None = None, seed: int = SEED,
             overrides: list[str] = (), record: bool = True,
