@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import gc
 import os
 import threading
 from pathlib import Path
@@ -29,15 +30,28 @@ def sample() -> dict[str, float | int | None]:
 
 
 def release_freed_memory() -> bool:
-    """Give the heap's freed pages back to the OS (glibc's malloc_trim; elsewhere nothing).
+    """Free the finished episode's objects and give the heap's freed pages back to the OS
+    (a full garbage collection, then glibc's malloc_trim; elsewhere only the collection).
 
     Measured here (shared 2-core VM): over 20 `--realtime` fold episodes resident memory
     grew from 959 to 1341 MB (+40%) with open files and threads flat, while Python's live
     allocations stayed flat (tracemalloc): native memory. In-process episodes without
     `--realtime` stay within 3% with this trim (up to 15% without); with it the realtime soak
-    still grew 26% (926 to 1164 MB, level from the 10th episode): the realtime path holds
-    something more, not yet found. Called at each episode's end, after the robot and
-    recording are closed. True where it ran."""
+    still grew 26% (926 to 1164 MB, level from the 10th episode): the cycles below. Called
+    at each episode's end, after the robot and recording are closed. True where the trim
+    ran.
+
+    The collection first: an episode's objects hold one another in cycles (the channel and
+    its inference's step clock, callbacks, closures over their owners), and with them their
+    native memory (the World's MuJoCo model and states, its renderer, mink's
+    configuration), which Python's collector frees only at a full pass, episodes later
+    (a whole finished episode's World, sensors, executor and channel were still in
+    `gc.garbage` after it ended). `stack run --robot aloha_twin --task fold --realtime
+    --episodes 20` (2026-12-22, one other single-core job beside it): without the
+    collection +23.6% after the first episode (972 to 1201 MB, a sawtooth: the full
+    passes); with it +9.1% (962 to 1050), level after the sixth (1032 to 1050, +1.7%;
+    from the second +5.1%), open files 13 and threads 20-21 throughout."""
+    gc.collect()
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
         trim = libc.malloc_trim

@@ -39,3 +39,29 @@ def test_freed_heap_memory_goes_back_to_the_os():
     assert process.release_freed_memory()
     after = process.sample()["rss_mb"]
     assert keep[0] == 1 and after < held - 50
+
+
+def test_an_episode_held_in_a_cycle_is_freed_at_its_end():
+    """An episode's objects refer to one another (callbacks, closures over their owners):
+    without a full collection their native memory waits for Python's collector, episodes
+    later. The episode's end frees them."""
+    import gc
+    import weakref
+
+    import numpy as np
+
+    class Part:
+        def __init__(self) -> None:
+            self.frames = np.ones((1000, 1000))  # 8 MB held by the cycle
+            self.callback = lambda: self  # the cycle: the part's own closure
+
+    gc.disable()  # no automatic pass in between: only the episode's end may free it
+    try:
+        part = Part()
+        gone = weakref.ref(part)
+        del part
+        assert gone() is not None  # a cycle: reference counting alone does not free it
+        process.release_freed_memory()
+        assert gone() is None
+    finally:
+        gc.enable()
