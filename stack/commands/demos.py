@@ -30,6 +30,7 @@ from stack.data.dataset import (
 from stack.data.perturb import PerturbedRobot, SmoothOffset
 from stack.errors import UserError
 from stack.eval.workers import run_seeds
+from stack.recorder.provenance import code_revision
 from stack.runtime.progress import bar
 from stack.setup import assemble
 from stack.setup.robots import make_backend
@@ -45,11 +46,13 @@ def demo_episode(
     stride: int,
     keep_failed: bool,
     perturb: float,
+    revision: str,
     ctx: assemble.RunContext,
     seed: int,
 ) -> dict[str, Any]:
     cams = list(ctx.cfg.robot.cameras)
-    writer = DemoWriter(Path(root), seed, cams, size, stride=stride, keep_failed=keep_failed)
+    writer = DemoWriter(Path(root), seed, cams, size, stride=stride, keep_failed=keep_failed,
+                        code_revision=revision)
     summary = assemble.run_one(
         ctx,
         seed,
@@ -114,7 +117,8 @@ def demos_command(args: argparse.Namespace) -> int:
         if not (episode_dir(root, s) / "meta.json").exists()
     ]
     fn = partial(
-        demo_episode, str(root), args.image_size, args.stride, args.keep_failed, args.perturb
+        demo_episode, str(root), args.image_size, args.stride, args.keep_failed, args.perturb,
+        code_revision(),
     )
     progress = bar(len(seeds), f"demos {ctx.task_name}", "episode")
     kept = failed = 0

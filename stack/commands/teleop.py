@@ -12,6 +12,7 @@ from pathlib import Path
 from stack.commands.common import check_writable
 from stack.data.dataset import FORMAT, VERSION, DatasetInfo, DemoWriter, episode_dir
 from stack.errors import UserError
+from stack.recorder.provenance import code_revision
 from stack.setup import assemble
 from stack.setup.operator import DISCARD, QUIT, make_operator, start_mode
 from stack.setup.teleop import LeaderPolicy, SessionOver
@@ -46,14 +47,15 @@ def teleop_command(args: argparse.Namespace) -> int:
             raise SessionOver
         return robot
 
-    kept, seed = 0, args.seed
+    kept, seed, revision = 0, args.seed, code_revision()
     try:
         while kept < args.episodes:
             while (episode_dir(root, seed) / "meta.json").exists():
                 seed += 1  # never overwrite an episode
             # no scorer on a real robot: keep every episode the operator does not throw away
             writer = DemoWriter(root, seed, cams, args.image_size, stride=args.stride,
-                                keep=lambda s: s["end_reason"] != DISCARD)
+                                keep=lambda s: s["end_reason"] != DISCARD,
+                                code_revision=revision)
             try:
                 summary = assemble.run_one(ctx, seed, None, record=False,
                                            progress_desc=f"teleop {kept + 1}/{args.episodes}",

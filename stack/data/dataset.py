@@ -4,7 +4,9 @@
                                      scene (the twin scene's digest), scene_set
     DIR/episodes/s<seed>/meta.json   written last: an episode without it is incomplete; its
                                      `scene` is the episode's scene draw (lights, table,
-                                     camera offsets), dataset.json's `scene_set` the set
+                                     camera offsets), dataset.json's `scene_set` the set;
+                                     `code_revision` the commit that made it (from
+                                     2026-12-22; older episodes have none)
     DIR/episodes/s<seed>/<name>.npy  one array per stream, memory-mappable:
         frame_step int32  [F]                    the control step of each stored frame
         rgb        uint8  [F, n_cams, S, S, 3]   what the policy would see (letterboxed)
@@ -135,12 +137,16 @@ class DemoWriter(StepSubscriber):
         stride: int = 1,
         keep_failed: bool = False,
         keep: Callable[[dict[str, Any]], bool] | None = None,
+        code_revision: str | None = None,
     ) -> None:
         """`keep(summary)`, where given, decides whether the episode is written (a
-        teleoperator throws one away); else a success, or any episode with `keep_failed`."""
+        teleoperator throws one away); else a success, or any episode with `keep_failed`.
+        `code_revision`: the commit that made the episode (a dataset made over several
+        sessions may hold several; training records which)."""
         self.dir = episode_dir(root, seed)
         self.seed, self.cameras, self.size = seed, cameras, image_size
         self.stride, self.keep_failed, self.keep = stride, keep_failed, keep
+        self.code_revision = code_revision
         self.frames: dict[str, list[np.ndarray]] = {k: [] for k in STREAMS}
         self.kept = False
 
@@ -168,5 +174,7 @@ class DemoWriter(StepSubscriber):
             return
         streams = {k: np.stack(frames) for k, frames in self.frames.items()}
         meta = {k: summary[k] for k in ("seed", "success", "score", "subgoals", "steps", "scene")}
+        if self.code_revision is not None:
+            meta["code_revision"] = self.code_revision
         write_episode(self.dir, streams, meta)
         self.kept = True

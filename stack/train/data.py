@@ -14,6 +14,7 @@ starts, with one line naming the episode and the fix.
 from __future__ import annotations
 
 import json
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,6 +43,7 @@ class Episode:
     state: np.ndarray  # float32 [F, state_dim]
     actions: np.ndarray  # float32 [T, action_dim]: the chosen action stream
     kept: np.ndarray  # int [M]: the steps the chunks keep (all of them without cuts)
+    code_revision: str = "unrecorded"  # the commit that made it (older datasets: none)
 
 
 def kept_steps(actions: np.ndarray, speed: float, fps: float) -> np.ndarray:
@@ -113,6 +115,7 @@ def _open_episode(
         state.astype(np.float32),
         actions,
         kept_steps(actions, creep_speed, info.fps),
+        str(raw["meta"].get("code_revision", "unrecorded")),
     )
 
 
@@ -220,11 +223,9 @@ class DemoData:
         used = set(range(len(self.episodes))) if ids is None else set(self.ep_of[ids].tolist())
         out = []
         for d, info in enumerate(self.infos):
-            seeds = sorted(
-                e.seed
-                for i, (e, k) in enumerate(zip(self.episodes, self.ep_dataset, strict=True))
-                if k == d and i in used
-            )
+            mine = [e for i, (e, k) in enumerate(zip(self.episodes, self.ep_dataset, strict=True))
+                    if k == d and i in used]
+            seeds = sorted(e.seed for e in mine)
             out.append(
                 {
                     "task": info.task,
@@ -237,6 +238,8 @@ class DemoData:
                     "seed_min": seeds[0] if seeds else None,
                     "seed_max": seeds[-1] if seeds else None,
                     "seed_ranges": seed_ranges(seeds),
+                    # the commits that made its episodes, with how many each
+                    "code_revisions": dict(sorted(Counter(e.code_revision for e in mine).items())),
                 }
             )
         return out

@@ -7,6 +7,7 @@ import pytest
 
 from stack.cli import main
 from stack.data.dataset import DatasetInfo, complete_episodes, load_episode
+from stack.recorder.provenance import code_revision
 
 FAST = [
     "--set",
@@ -56,7 +57,7 @@ def test_demos_write_a_loadable_dataset_and_resume(tmp_path, capsys):
     assert data["depth"].dtype == np.uint16 and data["depth"].max() > 0
     assert np.all(np.isfinite(data["state"]))
     meta = json.loads((ep / "meta.json").read_text())
-    assert meta["seed"] == 7
+    assert meta["seed"] == 7 and meta["code_revision"] == code_revision()  # what made it
     # demonstrations vary the scene by default (the training set); each episode says how
     assert info.scene_set == "train" and meta["scene"]["set"] == "train"
     assert {"lights", "table", "cameras"} <= set(meta["scene"])

@@ -69,7 +69,9 @@ def write_dataset(root: Path, seeds: range, prompt: str = "fold the cloth") -> P
     root.mkdir(parents=True, exist_ok=True)
     info.write(root)
     for seed in seeds:
-        w = DemoWriter(root, seed, CAMERAS, SIZE, stride=STRIDE)
+        # half the episodes say which commit made them, as a dataset grown over sessions
+        w = DemoWriter(root, seed, CAMERAS, SIZE, stride=STRIDE,
+                       code_revision="c0ffee" if seed % 2 else None)
         for k in range(STEPS):
             q = joints(seed, k)
             cams = {}

@@ -87,6 +87,8 @@ def test_stats_come_from_the_data_and_are_floored(dataset):
     np.testing.assert_allclose(st["actions"]["mean"], acts.mean(0), rtol=1e-5, atol=1e-6)
     assert min(st["state"]["std"]) >= STD_FLOOR
     assert data.describe()[0]["seed_ranges"] == [[100, 103]]
+    # which commits made the episodes (a dataset grown over sessions, older ones unrecorded)
+    assert data.describe()[0]["code_revisions"] == {"c0ffee": 2, "unrecorded": 2}
 
 
 def test_batch_order_is_seeded_stateless_and_covers_each_epoch():
