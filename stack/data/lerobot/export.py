@@ -190,7 +190,8 @@ def _episode_row(raw: dict, info: DatasetInfo, e: int, n: int, first: int, offse
     meta = raw["meta"]
     row.update(seed=int(meta["seed"]), success=bool(meta["success"]),
                score=float(meta["score"]), subgoals=json.dumps(meta.get("subgoals", {})),
-               scene=json.dumps(meta.get("scene")), control_steps=len(raw["action"]))
+               scene=json.dumps(meta.get("scene")), control_steps=len(raw["action"]),
+               code_revision=str(meta.get("code_revision", "")))  # "": not recorded
     for k, st in _stats_of(stat_inputs).items():
         row.update({f"stats/{k}/{name}": v for name, v in st.items()})
     return row

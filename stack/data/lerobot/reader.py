@@ -170,6 +170,8 @@ def _episode(root: Path, doc: dict, info: DatasetInfo, ep: dict, tasks: dict[int
                    "score": float(ep.get("score", 100.0)),
                    "subgoals": json.loads(ep.get("subgoals") or "{}"), "steps": steps,
                    "scene": json.loads(ep.get("scene") or "null")}  # the twin's scene draw
+    if ep.get("code_revision"):  # the commit that made it, where the episode says
+        out["meta"]["code_revision"] = str(ep["code_revision"])
     return out
 
 
