@@ -194,7 +194,8 @@ def _add_demos(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=_seed, default=0, metavar="S",
                    help="first seed (then seed+1, ...)")
     p.add_argument("--out", required=True, metavar="DIR",
-                   help="dataset folder (resumes where it stopped)")
+                   help="dataset folder (resumes where it stopped; a seed that failed with "
+                   "this same commit and config is not run again: see DIR/failed)")
     p.add_argument(
         "--image-size",
         type=_positive_int,

@@ -12,6 +12,8 @@ are pushed off the expert's path while its clean targets are recorded (DART,
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
 import sys
 from dataclasses import fields
 from functools import partial
@@ -26,18 +28,31 @@ from stack.data.dataset import (
     DemoWriter,
     complete_episodes,
     episode_dir,
+    failure,
+    failure_path,
 )
 from stack.data.perturb import PerturbedRobot, SmoothOffset
 from stack.errors import UserError
 from stack.eval.workers import run_seeds
 from stack.recorder.provenance import code_revision
 from stack.runtime.progress import bar
+from stack.runtime.summary import write_json_atomic
 from stack.setup import assemble
 from stack.setup.robots import make_backend
 
 
 def _perturbed(std: float, robot: Any, seed: int) -> PerturbedRobot:
     return PerturbedRobot(robot, SmoothOffset(std, seed))
+
+
+def run_key(ctx: assemble.RunContext, revision: str) -> dict[str, str] | None:
+    """What makes an episode of a seed the same on a rerun: a clean commit and the same
+    resolved config (a dirty tree's, or an unknown one's, need not be: None)."""
+    if revision == "unknown" or revision.endswith("+dirty"):
+        return None
+    cfg = {k: v for k, v in ctx.cfg.as_dict().items() if k != "sources"}
+    text = json.dumps(cfg, sort_keys=True, default=str)
+    return {"code_revision": revision, "config": hashlib.sha256(text.encode()).hexdigest()[:16]}
 
 
 def demo_episode(
@@ -47,6 +62,7 @@ def demo_episode(
     keep_failed: bool,
     perturb: float,
     revision: str,
+    key: dict[str, str] | None,
     ctx: assemble.RunContext,
     seed: int,
 ) -> dict[str, Any]:
@@ -62,6 +78,10 @@ def demo_episode(
         subscribers=[writer],
         wrap_robot=partial(_perturbed, perturb) if perturb > 0 else None,
     )
+    if not writer.kept and key is not None:
+        write_json_atomic(failure_path(Path(root), seed), {
+            "seed": seed, "score": summary["score"], "subgoals": summary["subgoals"],
+            "end_reason": summary["end_reason"], **key})
     return {
         "seed": seed,
         "success": summary["success"],
@@ -111,14 +131,20 @@ def demos_command(args: argparse.Namespace) -> int:
     info.write(root)
 
     have = len(complete_episodes(root))
-    seeds = [
-        s
-        for s in range(args.seed, args.seed + args.episodes)
-        if not (episode_dir(root, s) / "meta.json").exists()
-    ]
+    revision = code_revision()
+    key = run_key(ctx, revision)
+    todo = [s for s in range(args.seed, args.seed + args.episodes)
+            if not (episode_dir(root, s) / "meta.json").exists()]
+
+    def failed_before(seed: int) -> bool:  # the same run again fails again; another retries
+        record = failure(root, seed)
+        return key is not None and record is not None and all(
+            record.get(k) == v for k, v in key.items())
+
+    seeds = [s for s in todo if not failed_before(s)]
     fn = partial(
         demo_episode, str(root), args.image_size, args.stride, args.keep_failed, args.perturb,
-        code_revision(),
+        revision, key,
     )
     progress = bar(len(seeds), f"demos {ctx.task_name}", "episode")
     kept = failed = 0
@@ -134,6 +160,8 @@ def demos_command(args: argparse.Namespace) -> int:
         f"{'kept' if args.keep_failed else 'skipped'}) of {ctx.task_name} at "
         f"{args.image_size} px, {args.depth_noise} depth, scene set {ctx.cfg.robot.twin.scene}"
         + (f", arms perturbed by {args.perturb} rad" if args.perturb else "")
+        + (f"; {len(todo) - len(seeds)} seeds skipped: they failed before at this commit "
+           f"and config ({root / 'failed'})" if len(todo) > len(seeds) else "")
     )
     sys.stdout.flush()
     return 0

@@ -7,6 +7,10 @@
                                      camera offsets), dataset.json's `scene_set` the set;
                                      `code_revision` the commit that made it (from
                                      2026-12-22; older episodes have none)
+    DIR/failed/s<seed>.json          a seed whose episode failed and was not kept: its score,
+                                     subgoals, the commit and the run config's digest
+                                     (a resumed `stack demos` with both the same skips
+                                     it: the same seed gives the same episode)
     DIR/episodes/s<seed>/<name>.npy  one array per stream, memory-mappable:
         frame_step int32  [F]                    the control step of each stored frame
         rgb        uint8  [F, n_cams, S, S, 3]   what the policy would see (letterboxed)
@@ -99,6 +103,19 @@ class DatasetInfo:
 
 def episode_dir(root: Path, seed: int) -> Path:
     return Path(root) / "episodes" / f"s{seed:06d}"
+
+
+def failure_path(root: Path, seed: int) -> Path:
+    return Path(root) / "failed" / f"s{seed:06d}.json"
+
+
+def failure(root: Path, seed: int) -> dict[str, Any] | None:
+    """The record of this seed's failed episode, if there is one (unreadable: none)."""
+    try:
+        record = json.loads(failure_path(root, seed).read_text())
+    except (OSError, ValueError):
+        return None
+    return record if isinstance(record, dict) else None
 
 
 def complete_episodes(root: Path) -> list[Path]:

@@ -183,3 +183,31 @@ def test_demos_vary_the_scene_by_default_runs_and_evaluations_do_not():
     assert parse(["demos", "--task", "fold", "--episodes", "5", "--out", "d"]).scene == "train"
     assert parse(["run", "--robot", "aloha_twin", "--task", "fold"]).scene is None
     assert parse(["eval", "--task", "fold", "--scene", "eval"]).scene == "eval"
+
+
+def test_a_seed_that_failed_at_this_commit_is_not_run_again(tmp_path, capsys, monkeypatch):
+    """The same seed at the same commit and config gives the same episode: a resumed
+    `stack demos` skips the seeds that failed before (their record says why); another
+    commit, or another config, retries."""
+    import stack.commands.demos as demos
+
+    out = tmp_path / "demos"
+    argv = ["demos", "--task", "pick_vegetables", "--episodes", "1", "--seed", "7",
+            "--out", str(out), "--image-size", "32", "--workers", "1", *FAST]
+    monkeypatch.setattr(demos, "code_revision", lambda: "a1b2c3")
+    assert main(argv) == 0  # 0.3 s: the expert has not picked anything yet
+    assert "0 new, 1 failed and skipped" in capsys.readouterr().out
+    record = json.loads((out / "failed" / "s000007.json").read_text())
+    assert record["code_revision"] == "a1b2c3" and record["seed"] == 7
+    assert record["score"] < 100 and "subgoals" in record and not complete_episodes(out)
+    assert main(argv) == 0
+    assert "1 seeds skipped: they failed before at this commit" in capsys.readouterr().out
+    longer = [a if a != "task.episode_s=0.3" else "task.episode_s=0.32" for a in argv]
+    assert main(longer) == 0  # another config: it may not fail the same way
+    assert "skipped: they failed before" not in capsys.readouterr().out
+    monkeypatch.setattr(demos, "code_revision", lambda: "d4e5f6")  # the expert changed
+    assert main(argv) == 0
+    said = capsys.readouterr().out
+    assert "1 failed and skipped" in said and "skipped: they failed before" not in said
+    monkeypatch.setattr(demos, "code_revision", lambda: "d4e5f6+dirty")  # not reproducible
+    assert main(argv) == 0 and "skipped: they failed before" not in capsys.readouterr().out
