@@ -66,7 +66,10 @@ def run_episode(parts: EpisodeParts, seed: int) -> dict[str, Any]:
         plan = FramePlan(channel, parts.control_dt, cams, [safety, *subs])
         channel.await_drawn = twin.plan_frames(plan)
     wall0 = time.monotonic()
-    ex.reset(robot.read().qpos)
+    first = robot.read()
+    ex.reset(first.qpos)
+    if clock.wall:
+        _draw_now(first)
     t0 = None  # the robot clock at the first step: records and events count from it
     try:
         for step in range(parts.max_steps):
@@ -133,6 +136,15 @@ class Ending:
             self.reason = "success"
             return True
         return False
+
+
+def _draw_now(obs: Any) -> None:
+    """Make a read's pixels now, before the clock starts. A renderer's first frame costs
+    far more than the next (the twin's llvmpipe compiles its shaders: the first step's
+    health check took 100 ms, against ~30 for a later one), which step 0 would pay as a
+    missed deadline. Step 0 reads the same capture, drawn."""
+    for frame in obs.cams.values():
+        _ = frame.rgb, frame.depth
 
 
 def _record(step: int, t: float, t0: float, obs: Any, out: ExecStep, z_mod: int,

@@ -167,3 +167,34 @@ def test_the_wall_clock_loop_records_its_lateness(tmp_path):
             assert E.LOOP_LATENESS in paths
         else:
             assert loop == {"clock": "sim"} and E.LOOP_LATENESS not in paths
+
+
+def test_the_wall_clock_draws_the_first_frames_before_its_clock_starts(monkeypatch):
+    """A renderer's first frame costs several later ones (the twin's llvmpipe compiles its
+    shaders): on the wall clock it is drawn before step 0, which would otherwise pay it as
+    a missed deadline; on simulated time nothing is drawn that the loop does not read."""
+    from stack.runtime import pacing
+    from stack.setup import assemble
+    from twin.sensors import CameraSensors
+
+    events = []
+    draw, start = CameraSensors.draw, pacing.LoopClock.start
+
+    def drawing(self, *a, **k):
+        events.append("draw")
+        return draw(self, *a, **k)
+
+    def starting(self):
+        events.append("start")
+        return start(self)
+
+    monkeypatch.setattr(CameraSensors, "draw", drawing)
+    monkeypatch.setattr(pacing.LoopClock, "start", starting)
+    for realtime in (True, False):
+        events.clear()
+        ctx = assemble.prepare(robot="aloha_twin", task="pick_vegetables", policy="scripted",
+                               faults=[], overrides=["task.episode_s=0.06", *FAST[1::2]],
+                               depth=True, realtime=realtime)
+        assemble.run_one(ctx, 3, None, record=False, progress_desc=None)
+        before_step_0 = events[: events.index("start")]
+        assert ("draw" in before_step_0) == realtime, (realtime, events[:12])
