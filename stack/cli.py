@@ -22,6 +22,7 @@ from typing import NamedTuple
 from stack.commands.common import HelpFormatter, add_overrides, add_scene, example
 from stack.errors import BAD_INPUT, UserError
 from stack.paths import REPO_ROOT
+from stack.runtime import process
 
 EXIT_BAD_INPUT = 2
 # Episodes and evaluations count seeds from here, demonstrations from 0: a policy trained
@@ -493,6 +494,7 @@ def _body(target: str) -> Callable[[argparse.Namespace], int]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
+    process.limit_heap_arenas()  # before any thread: a long run's memory stays level
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

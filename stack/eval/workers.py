@@ -22,6 +22,7 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
+from stack.runtime import process
 from stack.setup import assemble
 
 EpisodeFn = Callable[[assemble.RunContext, int], dict[str, Any]]
@@ -47,6 +48,7 @@ def _exit_with_parent(parent: int, period_s: float = 1.0) -> None:
 
 
 def _one_thread(parent: int, init: Callable[..., None] | None, *initargs: Any) -> None:
+    process.limit_heap_arenas()  # as the parent (stack/cli.py), before this one's threads
     _exit_with_parent(parent)
     import torch
 

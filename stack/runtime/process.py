@@ -11,6 +11,12 @@ import threading
 from pathlib import Path
 
 PROC = Path("/proc/self")
+# glibc gives a thread that finds the heap busy an arena of its own, up to 8 per core, and
+# keeps the pages freed into each: the policy's thread (one per request on the wall clock),
+# the recorder's and the cameras' threads left theirs resident. Two are enough for our
+# threads; measured in `release_freed_memory`.
+HEAP_ARENAS = 2
+M_ARENA_MAX = -8  # glibc's malloc.h
 
 
 def sample() -> dict[str, float | int | None]:
@@ -27,6 +33,18 @@ def sample() -> dict[str, float | int | None]:
         open_files = None
     return {"rss_mb": rss_mb, "open_files": open_files, "threads": threads,
             "python_threads": threading.active_count()}
+
+
+def limit_heap_arenas(n: int = HEAP_ARENAS) -> bool:
+    """At most `n` glibc heap arenas from now on (call before the process starts threads);
+    a MALLOC_ARENA_MAX in the environment wins. True where it took effect (glibc only)."""
+    if "MALLOC_ARENA_MAX" in os.environ:
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        return bool(libc.mallopt(M_ARENA_MAX, n))
+    except (OSError, AttributeError):  # not glibc
+        return False
 
 
 def release_freed_memory() -> bool:
@@ -50,7 +68,9 @@ def release_freed_memory() -> bool:
     --episodes 20` (2026-12-22, one other single-core job beside it): without the
     collection +23.6% after the first episode (972 to 1201 MB, a sawtooth: the full
     passes); with it +9.1% (962 to 1050), level after the sixth (1032 to 1050, +1.7%;
-    from the second +5.1%), open files 13 and threads 20-21 throughout."""
+    from the second +5.1%), open files 13 and threads 20-21 throughout. With it and two
+    heap arenas (`limit_heap_arenas`; MALLOC_ARENA_MAX=2, 12 episodes): 751 to at most 775
+    MB, +3.1% (757-762 but one), and 210 MB less from the first episode on."""
     gc.collect()
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")

@@ -65,3 +65,13 @@ def test_an_episode_held_in_a_cycle_is_freed_at_its_end():
         assert gone() is None
     finally:
         gc.enable()
+
+
+@linux
+def test_the_heap_keeps_two_arenas_unless_the_environment_says(monkeypatch):
+    """glibc keeps each busy thread's freed pages in that thread's arena: the stack asks for
+    two at its start (a realtime soak stays level); a MALLOC_ARENA_MAX given wins."""
+    monkeypatch.delenv("MALLOC_ARENA_MAX", raising=False)
+    assert process.limit_heap_arenas()
+    monkeypatch.setenv("MALLOC_ARENA_MAX", "4")
+    assert not process.limit_heap_arenas()
