@@ -69,8 +69,9 @@ def release_freed_memory() -> bool:
     collection +23.6% after the first episode (972 to 1201 MB, a sawtooth: the full
     passes); with it +9.1% (962 to 1050), level after the sixth (1032 to 1050, +1.7%;
     from the second +5.1%), open files 13 and threads 20-21 throughout. With it and two
-    heap arenas (`limit_heap_arenas`; MALLOC_ARENA_MAX=2, 12 episodes): 751 to at most 775
-    MB, +3.1% (757-762 but one), and 210 MB less from the first episode on."""
+    heap arenas (`limit_heap_arenas`, 9e49913, the same 20 episodes): 763 MB after the
+    first, at most 772 after (+1.2%), level throughout, about 200 MB less; open files 13,
+    threads 20-21; 18 of 20 folded (the loop beside one other job)."""
     gc.collect()
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
