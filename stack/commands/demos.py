@@ -138,8 +138,8 @@ def demos_command(args: argparse.Namespace) -> int:
 
     def failed_before(seed: int) -> bool:  # the same run again fails again; another retries
         record = failure(root, seed)
-        return key is not None and record is not None and all(
-            record.get(k) == v for k, v in key.items())
+        return (key is not None and record is not None and not args.keep_failed  # wanted
+                and all(record.get(k) == v for k, v in key.items()))
 
     seeds = [s for s in todo if not failed_before(s)]
     fn = partial(

@@ -202,6 +202,9 @@ def test_a_seed_that_failed_at_this_commit_is_not_run_again(tmp_path, capsys, mo
     assert record["score"] < 100 and "subgoals" in record and not complete_episodes(out)
     assert main(argv) == 0
     assert "1 seeds skipped: they failed before at this commit" in capsys.readouterr().out
+    assert main([*argv, "--keep-failed"]) == 0  # failed episodes wanted: it runs, and is kept
+    assert "1 failed and kept" in capsys.readouterr().out and len(complete_episodes(out)) == 1
+    (complete_episodes(out)[0] / "meta.json").unlink()  # back to none kept
     longer = [a if a != "task.episode_s=0.3" else "task.episode_s=0.32" for a in argv]
     assert main(longer) == 0  # another config: it may not fail the same way
     assert "skipped: they failed before" not in capsys.readouterr().out
