@@ -346,9 +346,10 @@ def test_sleeve_plan_keeps_the_arms_apart(world):
 
 
 def test_re_lay_drags_only_a_crease_end_left_short(world):
-    """After the second fold the expert reads the garment: a folded packet needs nothing
-    (both arms stay still); a crease whose left end fell back 4 cm is pinched where it lies
-    and dragged past the shoulders by the left arm alone."""
+    """After the second fold the expert reads the garment with the scorer's own measure: a
+    folded packet needs nothing (both arms stay still); a crease whose left half fell back
+    6 cm (the crease's mean 3.3 cm off) is pinched where it lies and dragged onto its
+    target (a little past) by the left arm alone."""
     world.reset(4)
     task = world.task
     mesh, s = task.mesh, task.mesh.shape
@@ -361,21 +362,20 @@ def test_re_lay_drags_only_a_crease_end_left_short(world):
     assert expert._re_lay(to_world(folded, *place), starts) is None
 
     short = folded.copy()
-    c = s.sleeve_cols + 1  # the left arm's crease column, and its neighbours
-    k = np.isin(mesh.col, [c - 1, c, c + 1]) & (mesh.row == s.body_rows // 2)
-    short[k, 1] -= 0.04
+    c = s.sleeve_cols + 1  # the left arm's crease column
+    k = (mesh.col <= s.cols // 2) & (mesh.row == s.body_rows // 2)  # the crease's left half
+    short[k, 1] -= 0.06
     verts = to_world(short, *place)
     left, right = expert._re_lay(verts, starts)
     assert len(right.segments) == 1 and np.allclose(right.p, starts[1][0])  # still
     crease = verts[mesh.index(c, s.body_rows // 2)]
     grasp = left.segments[1].p1  # after the approach and the descent
     assert np.linalg.norm(grasp[:2] - crease[:2]) < 1e-6
-    shoulder = verts[mesh.index(c, s.body_rows)]
-    along = shoulder[:2] - verts[mesh.index(c, s.body_rows // 4 * 3)][:2]
-    along /= np.linalg.norm(along)
+    along = np.array([-math.sin(place[2]), math.cos(place[2])])  # hem to shoulders
     released = next(seg for seg in left.segments if seg.g1 > seg.g0).p0  # opening
-    past = float(np.dot(released[:2] - shoulder[:2], along))
-    assert past == pytest.approx(expert.motion.re_lay_offset, abs=1e-3)
+    moved = released[:2] - grasp[:2]
+    assert np.dot(moved, along) == pytest.approx(0.06 + expert.motion.re_lay_offset, abs=1e-3)
+    assert abs(along[0] * moved[1] - along[1] * moved[0]) < 1e-3  # straight along the fold
 
 
 def test_sleeve_redo_moves_only_a_sleeve_left_off(world):

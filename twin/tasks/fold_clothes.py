@@ -168,7 +168,7 @@ class FoldClothesTask(ClothTask):
     def expert(self, world: WorldView):
         from .fold_clothes_expert import ClothesExpert
 
-        return ClothesExpert(world, self.mesh)
+        return ClothesExpert(world, self.mesh, self.scorer)
 
 
 TASK = FoldClothesTask

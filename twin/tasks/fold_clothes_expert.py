@@ -27,18 +27,19 @@ import numpy as np
 
 from .. import scene
 from ..motion import JointTrajectory
-from .fold_clothes_scorer import SUBGOALS
+from .fold_clothes_scorer import SUBGOALS, ClothesScorer
 from .garment import GarmentMesh
 from .pinch_motion import ArmPath, PinchPlanner, down_rot
 
 if TYPE_CHECKING:
     from .base import WorldView
 
-# Each phase is planned from ground truth when the horizon reaches it; the redo and re-lay
-# phases only move where the garment needs it, and take no time otherwise. The re-lay runs
-# twice: a crease end whose re-lay slipped gets a second one.
+# Each phase is planned from ground truth when the horizon reaches it; the redo, settle and
+# re-lay phases only run where the garment needs it, and take no time otherwise. The re-lay
+# runs twice: a crease end whose re-lay slipped gets a second one. Each waits for the
+# garment to settle first: a crease still springing back is not where it will lie.
 PHASES = ("sleeves", "left_sleeve_redo", "right_sleeve_redo", "first_fold", "second_fold",
-          "re_lay", "re_lay")
+          "settle", "re_lay", "settle", "re_lay")
 Z0 = scene.TABLE_CENTER[2] + scene.TABLE_HALF[2]
 SLEEVES = ("left_sleeve", "right_sleeve")  # each arm's own sleeve's subgoal
 
@@ -108,16 +109,22 @@ class ClothesMotion:
     sleeve_backout_s: float = 0.5  # at once: the executor keeps the arms 3 cm apart, and the
     # left one, lingering near the middle, pushed the right off its sleeve
     max_joint_speed: float = 1.5  # rad/s, arm joints, in the plan
-    # Re-lay (closed loop, from ground truth once the second fold has settled): where an
-    # end of the crease lies more than `re_lay_gap` short of the shoulders (a crease end
-    # whose grasp slipped in the carry fell back 4-5 cm), that arm pinches the crease where
-    # it lies on the packet and drags it onto the shoulders; otherwise both arms stay still.
+    # Re-lay (closed loop, from ground truth once the second fold has settled): if the
+    # scorer's second-fold measure misses, each arm whose half of the crease lies more than
+    # `re_lay_gap` (mean) off its target (a crease end whose grasp slipped in the carry fell
+    # back 4-10 cm) pinches the crease where it lies on the packet and drags it there;
+    # otherwise both arms stay still.
     re_lay_gap: float = 0.015
+    # Planned while the crease still sprang back (10-24 cm/s), a re-lay closed on air where
+    # it had been (seed 60403: it moved 3 cm and fell 3 cm more). While the garment moves
+    # (faster than the rubric's rest speed), the arms wait this long before the re-lay.
+    settle_wait_s: float = 1.5
     re_lay_lift: float = 0.015  # up from the crease, to drag it over the packet
-    # past the shoulders along the fold: dragged 2 cm past, the crease edge ended 3.3 cm
-    # off (60205) or 1.5-1.9 cm while pressed down and 3.6 once let go (60208), both
-    # failing; 3.5 cm past, both passed (edge 1.4 cm), as did 60200 and 60201 (re-laid).
-    re_lay_offset: float = 0.035
+    # Past its target along the fold, where the crease lies short: a held crease fell back
+    # about 1 cm once let go, and dragged 3.5 cm past (planned on a settled garment) it
+    # ended 2.5 cm over with the top layer's next row 7 cm past (the mean 4.3 cm: 60403).
+    # (Planned on a crease still springing back, 2 cm past had left it 3.3-3.6 cm short.)
+    re_lay_offset: float = 0.015
     re_lay_pinch: float = 0.003  # pinch point above the crease's vertices (tips under them)
     re_lay_lift_s: float = 0.4
     drag_s: float = 1.5
@@ -136,6 +143,8 @@ class ClothesMotion:
                                         self.sleeve_carry_s + sweep)
                     + self.lay_s + self.open_s + self.retreat_s + self.sleeve_backout_s
                     + self.rest_s)
+        if phase == "settle":
+            return self.settle_wait_s
         if phase == "re_lay":
             return (self.approach_s + self.descend_s + self.settle_s + self.close_s
                     + self.hold_s + 2 * self.re_lay_lift_s + self.drag_s + self.lay_s
@@ -164,11 +173,13 @@ class ClothesExpert:
         self,
         world: WorldView,
         mesh: GarmentMesh,
+        scorer: ClothesScorer,
         motion: ClothesMotion | None = None,
         sample_dt: float = 0.02,
     ):
         self.world = world
         self.mesh = mesh
+        self.scorer = scorer  # the task's: the re-lay aims at the rubric's own targets
         self.motion = motion or ClothesMotion()
         self.planner = PinchPlanner(
             world.joints.joint_lo, world.joints.joint_hi, self.motion.max_joint_speed, sample_dt
@@ -380,29 +391,45 @@ class ClothesExpert:
             .to(m.retreat_s, up)
         )
 
+    def _settle(self, verts, starts) -> list[ArmPath] | None:
+        """Both arms still while the garment moves; nothing once it is at rest."""
+        speed = np.linalg.norm(self.world.ground_truth()["cloth/velocities"], axis=1)
+        if speed.max(initial=0.0) <= self.scorer.rubric.rest_speed:
+            return None
+        return [ArmPath(p, r, scene.GRIPPER_OPEN).to(self.motion.settle_wait_s)
+                for p, r in starts]
+
     def _re_lay(self, verts, starts) -> list[ArmPath] | None:
-        """Each arm whose crease end lies short of the shoulders drags it there (a pinch
-        where the crease lies, a short lift, a straight drag along the fold, lay, open)."""
+        """If the second fold misses the scorer's measure, each arm whose half of the crease
+        lies off its target drags it there (a pinch where the crease lies, a short lift, a
+        straight drag, lay, open); carried short, a little past, against its fall back."""
         s, m = self.mesh.shape, self.motion
-        if self.world.ground_truth()["task/subgoals"][SUBGOALS.index("second_fold")]:
+        if self.scorer.measure("second_fold", verts).within(self.scorer.rubric.layered_frac):
             return None  # the fold holds as it lies: a drag could only spoil it
+        crease, target = self.scorer.edge_targets("second_fold")
+        fold = self._second_fold_axis()
         cols = (s.sleeve_cols + 1, s.sleeve_cols + s.body_cols - 1)
-        paths, any_short = [], False
-        for start, c, sign in zip(starts, cols, (1.0, -1.0), strict=True):
-            crease = self._vertex(verts, c, s.body_rows // 2)
-            shoulder = self._vertex(verts, c, s.body_rows)
-            fold = _horizontal(shoulder - self._vertex(verts, c, s.body_rows // 4 * 3))
-            gap = float(np.dot(shoulder[:2] - crease[:2], fold[:2]))
-            if gap <= m.re_lay_gap:
+        halves = (self.mesh.col[crease] <= s.cols / 2, self.mesh.col[crease] >= s.cols / 2)
+        paths, any_off = [], False
+        for start, c, sign, half in zip(starts, cols, (1.0, -1.0), halves, strict=True):
+            off = np.array([*(target[half] - verts[crease[half], :2]).mean(axis=0), 0.0])
+            if np.linalg.norm(off) <= m.re_lay_gap:
                 paths.append(ArmPath(start[0], start[1], scene.GRIPPER_OPEN)
                              .to(m.duration("re_lay")))
                 continue
-            any_short = True
-            g = crease + [0.0, 0.0, m.re_lay_pinch]
-            path = self._drag_path(start, g, fold * (gap + m.re_lay_offset),
-                                   down_rot(sign * fold[:2])).to(m.rest_s)
-            paths.append(path)
-        return paths if any_short else None
+            any_off = True
+            short = float(np.dot(off, fold)) > 0
+            move = off + fold * (m.re_lay_offset if short else 0.0)
+            g = self._vertex(verts, c, s.body_rows // 2) + [0.0, 0.0, m.re_lay_pinch]
+            paths.append(self._drag_path(start, g, move, down_rot(sign * fold[:2])).to(m.rest_s))
+        return paths if any_off else None
+
+    def _second_fold_axis(self) -> np.ndarray:
+        """The garment's hem-to-shoulders direction as laid out (the rubric's frame)."""
+        flat = self.world.ground_truth()["cloth/flat_vertices"]
+        c = self.mesh.shape.cols // 2
+        return _horizontal(flat[self.mesh.index(c, self.mesh.shape.body_rows)]
+                           - flat[self.mesh.index(c, 0)])
 
     def _garment_fold(self, verts, starts, cols, near_row, far_row, pinch, offset,
                       release_height, **grasp) -> list[ArmPath]:
