@@ -125,7 +125,12 @@ class ClothesMotion:
     # ended 2.5 cm over with the top layer's next row 7 cm past (the mean 4.3 cm: 60403).
     # (Planned on a crease still springing back, 2 cm past had left it 3.3-3.6 cm short.)
     re_lay_offset: float = 0.015
-    re_lay_pinch: float = 0.003  # pinch point above the crease's vertices (tips under them)
+    re_lay_pinch: float = 0.003  # pinch point above the sleeve tip's vertices (tips under them)
+    # A crease left short often lies bunched up, 2-3 cm above its own bottom layer (60403,
+    # 60418): pinched 3 mm above its vertex, the fingers closed on air over that layer. The
+    # pinch point goes this far above the lowest layer next to the crease instead (the
+    # finger tips 1 mm above that layer's underside, as the second fold's over the table).
+    crease_layer_pinch: float = 0.005
     re_lay_lift_s: float = 0.4
     drag_s: float = 1.5
     # Sleeve redo (closed loop, from ground truth once the sleeves have settled): a sleeve
@@ -420,9 +425,20 @@ class ClothesExpert:
             any_off = True
             short = float(np.dot(off, fold)) > 0
             move = off + fold * (m.re_lay_offset if short else 0.0)
-            g = self._vertex(verts, c, s.body_rows // 2) + [0.0, 0.0, m.re_lay_pinch]
+            g = self._crease_pinch(verts, c)
             paths.append(self._drag_path(start, g, move, down_rot(sign * fold[:2])).to(m.rest_s))
         return paths if any_off else None
+
+    def _crease_pinch(self, verts, c: int) -> np.ndarray:
+        """The re-lay's pinch point on the crease at column c: at its vertex, just above
+        the lowest of the layers next to it (and never below the second fold's own)."""
+        s, m = self.mesh.shape, self.motion
+        r = s.body_rows // 2
+        cols, rows = np.meshgrid([c - 1, c, c + 1], [r - 1, r, r + 1])
+        low = float(verts[self.mesh.indices(cols.ravel(), rows.ravel()), 2].min())
+        g = self._vertex(verts, c, r).copy()
+        g[2] = max(Z0 + m.crease_pinch_height, low + m.crease_layer_pinch)
+        return g
 
     def _second_fold_axis(self) -> np.ndarray:
         """The garment's hem-to-shoulders direction as laid out (the rubric's frame)."""
