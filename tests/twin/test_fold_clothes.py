@@ -347,9 +347,10 @@ def test_sleeve_plan_keeps_the_arms_apart(world):
 
 def test_re_lay_drags_only_a_crease_end_left_short(world):
     """After the second fold the expert reads the garment with the scorer's own measure: a
-    folded packet needs nothing (both arms stay still); a crease whose left half fell back
-    6 cm (the crease's mean 3.3 cm off) is pinched where it lies and dragged onto its
-    target (a little past) by the left arm alone."""
+    folded packet needs nothing (both arms stay still); where the moved rows (the crease
+    and its neighbours) left of the middle fell back 6 cm (the crease edge 2.7 cm off), the
+    crease is pinched where it lies and dragged onto the targets (a little past) by the
+    left arm alone."""
     world.reset(4)
     task = world.task
     mesh, s = task.mesh, task.mesh.shape
@@ -363,7 +364,8 @@ def test_re_lay_drags_only_a_crease_end_left_short(world):
 
     short = folded.copy()
     c = s.sleeve_cols + 1  # the left arm's crease column
-    k = (mesh.col <= s.cols // 2) & (mesh.row == s.body_rows // 2)  # the crease's left half
+    r = s.body_rows // 2
+    k = (mesh.col < s.cols // 2) & (abs(mesh.row - r) <= 1) & (mesh.part == GarmentMesh.BODY)
     short[k, 1] -= 0.06
     verts = to_world(short, *place)
     left, right = expert._re_lay(verts, starts)
@@ -374,7 +376,8 @@ def test_re_lay_drags_only_a_crease_end_left_short(world):
     along = np.array([-math.sin(place[2]), math.cos(place[2])])  # hem to shoulders
     released = next(seg for seg in left.segments if seg.g1 > seg.g0).p0  # opening
     moved = released[:2] - grasp[:2]
-    assert np.dot(moved, along) == pytest.approx(0.06 + expert.motion.re_lay_offset, abs=1e-3)
+    mean_off = 0.06 * 4 / 5  # four of the half's five columns fell back
+    assert np.dot(moved, along) == pytest.approx(mean_off + expert.motion.re_lay_offset, abs=1e-3)
     assert abs(along[0] * moved[1] - along[1] * moved[0]) < 1e-3  # straight along the fold
 
 

@@ -110,21 +110,29 @@ class ClothesMotion:
     # left one, lingering near the middle, pushed the right off its sleeve
     max_joint_speed: float = 1.5  # rad/s, arm joints, in the plan
     # Re-lay (closed loop, from ground truth once the second fold has settled): if the
-    # scorer's second-fold measure misses, each arm whose half of the crease lies more than
-    # `re_lay_gap` (mean) off its target (a crease end whose grasp slipped in the carry fell
-    # back 4-10 cm) pinches the crease where it lies on the packet and drags it there;
-    # otherwise both arms stay still.
-    re_lay_gap: float = 0.015
+    # scorer's second-fold measure misses, each arm whose half of the moved rows (the
+    # crease and its neighbours) lies more than `re_lay_gap` (mean) off its targets (a
+    # crease end whose grasp slipped in the carry fell back 4-10 cm) pinches the crease
+    # where it lies and drags that half by its mean offset; otherwise both arms stay still.
+    # Aimed at the crease alone, the row next to it rode 4-5 cm past (it does in every
+    # fold) and the mean missed (60424: crease 2.5 cm over, that row 6.9, mean 4.4 cm).
+    re_lay_gap: float = 0.01  # a half's mean: its crease lies about half as far again off
     # Planned while the crease still sprang back (10-24 cm/s), a re-lay closed on air where
     # it had been (seed 60403: it moved 3 cm and fell 3 cm more). While the garment moves
     # (faster than the rubric's rest speed), the arms wait this long before the re-lay.
     settle_wait_s: float = 1.5
     re_lay_lift: float = 0.015  # up from the crease, to drag it over the packet
-    # Past its target along the fold, where the crease lies short: a held crease fell back
-    # about 1 cm once let go, and dragged 3.5 cm past (planned on a settled garment) it
-    # ended 2.5 cm over with the top layer's next row 7 cm past (the mean 4.3 cm: 60403).
-    # (Planned on a crease still springing back, 2 cm past had left it 3.3-3.6 cm short.)
-    re_lay_offset: float = 0.015
+    # Past the target along the fold, where the half lies short: a crease re-laid onto its
+    # target crept back 0.4-0.6 cm over the next 25 s (60403, 60418); dragged 2.5 cm past,
+    # a held one stayed there (60424). (Aimed at the crease, 3.5 cm past had been needed
+    # while the re-lay was planned on a crease still springing back.)
+    re_lay_offset: float = 0.01
+    # A re-lay runs unless the crease edge is within this share of the scorer's tolerance
+    # (and the rest of the measure within it): one that just passed as it settled crept
+    # back out (60403, 60418 above). The mean of a good fold reads 1.8-2.9 cm (the row
+    # next to the crease rides past), so it keeps the whole tolerance: with the margin on
+    # it too, most episodes ran a re-lay (median 37.7 s of sim time, not 29).
+    re_lay_margin: float = 0.8
     re_lay_pinch: float = 0.003  # pinch point above the sleeve tip's vertices (tips under them)
     # A crease left short often lies bunched up, 2-3 cm above its own bottom layer (60403,
     # 60418): pinched 3 mm above its vertex, the fingers closed on air over that layer. The
@@ -405,19 +413,19 @@ class ClothesExpert:
                 for p, r in starts]
 
     def _re_lay(self, verts, starts) -> list[ArmPath] | None:
-        """If the second fold misses the scorer's measure, each arm whose half of the crease
-        lies off its target drags it there (a pinch where the crease lies, a short lift, a
-        straight drag, lay, open); carried short, a little past, against its fall back."""
+        """If the second fold misses the scorer's measure, each arm whose half of the moved
+        rows lies off its targets drags it there (a pinch where the crease lies, a short
+        lift, a straight drag, lay, open); where short, a little past, against its creep."""
         s, m = self.mesh.shape, self.motion
-        if self.scorer.measure("second_fold", verts).within(self.scorer.rubric.layered_frac):
+        if self._second_fold_holds(verts):
             return None  # the fold holds as it lies: a drag could only spoil it
-        crease, target = self.scorer.edge_targets("second_fold")
+        moved, target = self.scorer.targets("second_fold")
         fold = self._second_fold_axis()
         cols = (s.sleeve_cols + 1, s.sleeve_cols + s.body_cols - 1)
-        halves = (self.mesh.col[crease] <= s.cols / 2, self.mesh.col[crease] >= s.cols / 2)
+        halves = (self.mesh.col[moved] <= s.cols / 2, self.mesh.col[moved] >= s.cols / 2)
         paths, any_off = [], False
         for start, c, sign, half in zip(starts, cols, (1.0, -1.0), halves, strict=True):
-            off = np.array([*(target[half] - verts[crease[half], :2]).mean(axis=0), 0.0])
+            off = np.array([*(target[half] - verts[moved[half], :2]).mean(axis=0), 0.0])
             if np.linalg.norm(off) <= m.re_lay_gap:
                 paths.append(ArmPath(start[0], start[1], scene.GRIPPER_OPEN)
                              .to(m.duration("re_lay")))
@@ -428,6 +436,12 @@ class ClothesExpert:
             g = self._crease_pinch(verts, c)
             paths.append(self._drag_path(start, g, move, down_rot(sign * fold[:2])).to(m.rest_s))
         return paths if any_off else None
+
+    def _second_fold_holds(self, verts) -> bool:
+        """The scorer's second-fold measure, within `re_lay_margin` of its tolerance."""
+        got = self.scorer.measure("second_fold", verts)
+        return (got.dist <= got.tol and got.edge <= self.motion.re_lay_margin * got.tol
+                and got.layered >= self.scorer.rubric.layered_frac)
 
     def _crease_pinch(self, verts, c: int) -> np.ndarray:
         """The re-lay's pinch point on the crease at column c: at its vertex, just above

@@ -127,11 +127,11 @@ class ClothesScorer:
         above = v[f.moved, 2] - v[f.below, 2] > self.radius
         return SubgoalMeasure(float(d.mean()), float(d[f.edge].mean()), float(above.mean()), f.tol)
 
-    def edge_targets(self, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """The vertex indices of the subgoal's moved outer edge (sleeve tip, hem, crease)
-        and where the fold puts them (xy): what a correction should aim at."""
+    def targets(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """The vertex indices the subgoal's fold moves and where it puts them (xy): what a
+        correction should aim at."""
         f = self._folds[name]
-        return f.moved[f.edge], f.target[f.edge]
+        return f.moved, f.target
 
     # --- results ---------------------------------------------------------------------------
     @property
