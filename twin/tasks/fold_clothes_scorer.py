@@ -127,6 +127,12 @@ class ClothesScorer:
         above = v[f.moved, 2] - v[f.below, 2] > self.radius
         return SubgoalMeasure(float(d.mean()), float(d[f.edge].mean()), float(above.mean()), f.tol)
 
+    def targets(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """The vertex indices the subgoal's fold moves and where it puts them (xy): what a
+        correction should aim at."""
+        f = self._folds[name]
+        return f.moved, f.target
+
     # --- results ---------------------------------------------------------------------------
     @property
     def subgoals(self) -> dict[str, bool]:
