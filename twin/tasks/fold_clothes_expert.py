@@ -122,10 +122,10 @@ class ClothesMotion:
     # (faster than the rubric's rest speed), the arms wait this long before the re-lay.
     settle_wait_s: float = 1.5
     re_lay_lift: float = 0.015  # up from the crease, to drag it over the packet
-    # Past the target along the fold, where the half lies short: a crease re-laid onto its
-    # target crept back 0.4-0.6 cm over the next 25 s (60403, 60418); dragged 2.5 cm past,
-    # a held one stayed there (60424). (Aimed at the crease, 3.5 cm past had been needed
-    # while the re-lay was planned on a crease still springing back.)
+    # Past the target along the fold, where the half lies short (its mean: the crease goes
+    # further): a crease re-laid onto its target crept back 0.4-0.6 cm over the next 25 s
+    # (60403, 60418). Aimed at the crease alone, 2.5 cm past held (60424), and 3.5 cm had
+    # been needed while the re-lay was planned on a crease still springing back.
     re_lay_offset: float = 0.01
     # A re-lay runs unless the crease edge is within this share of the scorer's tolerance
     # (and the rest of the measure within it): one that just passed as it settled crept
