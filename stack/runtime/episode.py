@@ -14,7 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
-from robots.aloha.interface import Robot, Score, TwinRobot
+from robots.aloha.interface import Observation, Robot, Score, TwinRobot
 from stack.executor import ExecStep, Executor
 from stack.runtime.channel import Exchange, PolicyChannel
 from stack.runtime.frame_plan import FramePlan
@@ -138,11 +138,11 @@ class Ending:
         return False
 
 
-def _draw_now(obs: Any) -> None:
+def _draw_now(obs: Observation) -> None:
     """Make a read's pixels now, before the clock starts. A renderer's first frame costs
     far more than the next (the twin's llvmpipe compiles its shaders: the first step's
-    health check took 100 ms, against ~30 for a later one), which step 0 would pay as a
-    missed deadline. Step 0 reads the same capture, drawn."""
+    health check drew for 55-63 ms idle, a later one for 26-30), which step 0 would pay
+    as a missed deadline. Step 0 reads the same capture, drawn."""
     for frame in obs.cams.values():
         _ = frame.rgb, frame.depth
 
