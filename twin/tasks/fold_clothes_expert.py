@@ -440,8 +440,7 @@ class ClothesExpert:
     def _second_fold_holds(self, verts) -> bool:
         """The scorer's second-fold measure, within `re_lay_margin` of its tolerance."""
         got = self.scorer.measure("second_fold", verts)
-        return (got.dist <= got.tol and got.edge <= self.motion.re_lay_margin * got.tol
-                and got.layered >= self.scorer.rubric.layered_frac)
+        return got.within(self.scorer.rubric.layered_frac, edge_share=self.motion.re_lay_margin)
 
     def _crease_pinch(self, verts, c: int) -> np.ndarray:
         """The re-lay's pinch point on the crease at column c: at its vertex, just above

@@ -72,8 +72,11 @@ class SubgoalMeasure:
     layered: float  # share of moved vertices above their partner
     tol: float
 
-    def within(self, layered_frac: float) -> bool:
-        return self.dist <= self.tol and self.edge <= self.tol and self.layered >= layered_frac
+    def within(self, layered_frac: float, edge_share: float = 1.0) -> bool:
+        """The rubric's test; `edge_share` < 1 holds the outer edge to that share of the
+        tolerance (a stricter test, for an expert deciding whether to correct)."""
+        return (self.dist <= self.tol and self.edge <= edge_share * self.tol
+                and self.layered >= layered_frac)
 
 
 @dataclass
